@@ -1,0 +1,259 @@
+"""What a vehicle is: its symbolic twin (the single source of truth) and its MuJoCo binding.
+
+A :class:`VehicleSpec` is plain data plus one function, ``dynamics``, that builds
+the control-affine model ``x' = f(x) + g(x) u, y = h(x)`` in sympy. Everything
+numeric (ODE integration, controllers, the MuJoCo state map) is derived from it.
+A :class:`Vehicle` is a spec with validated parameter values.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from models.parameters import Parameter, ParameterError, resolve_parameters
+
+
+@dataclass(frozen=True)
+class StateVar:
+    """One component of the thesis state ``x``."""
+
+    name: str  # sympy name, "x1", "x2", ...
+    unit: str
+    description: str
+
+
+@dataclass(frozen=True)
+class InputVar:
+    """The scalar control input ``u`` of the thesis model."""
+
+    name: str  # e.g. "steer_rate"
+    unit: str
+    description: str
+    limit_parameter: str  # parameter bounding |u|
+
+
+@dataclass(frozen=True)
+class TypicalManoeuvre:
+    """The size of a typical turn, for open-loop experiments (conformance tests).
+
+    Attributes:
+      amplitude: typical magnitude of ``u`` itself (``shapes_state=False``), or of
+        the state that ``u`` drives, i.e. the component where ``g`` is nonzero
+        (``shapes_state=True``: the car's steering angle, the hovercraft's yaw rate).
+      shapes_state: which of the two ``amplitude`` bounds.
+    """
+
+    amplitude: float
+    shapes_state: bool
+
+
+@dataclass(frozen=True)
+class VelocityServo:
+    """A velocity constraint enforced by one MuJoCo actuator.
+
+    The actuator drives its transmission velocity (a site velocity along a body
+    axis, or a joint velocity) to ``target`` (a parameter name such as ``"v"``,
+    or ``None`` for zero). Its residual is the constraint violation, e.g. slip.
+    """
+
+    actuator: str
+    target: str | None
+    description: str
+
+
+@dataclass(frozen=True)
+class SymbolicModel:
+    """``x' = f(x) + g(x) u``, ``y = h(x)`` with parameters left as symbols.
+
+    Attributes:
+      x: (n, 1) state symbols.
+      u: input symbol.
+      params: parameter symbols by name.
+      f, g: (n, 1) drift and input vector fields.
+      h: (2, 1) planar output (the point that must follow the path), metres.
+    """
+
+    x: sp.Matrix
+    u: sp.Symbol
+    params: Mapping[str, sp.Symbol]
+    f: sp.Matrix
+    g: sp.Matrix
+    h: sp.Matrix
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return self.x.shape[0]
+
+
+Dynamics = Callable[[sp.Matrix, Mapping[str, sp.Symbol]], tuple[sp.Matrix, sp.Matrix, sp.Matrix]]
+
+
+@dataclass(frozen=True, eq=False)  # identity hash: specs key the caches below
+class VehicleSpec:
+    """Declaration of one vehicle; see ``models/car.py`` for a commented example.
+
+    Attributes:
+      name: registry key, e.g. ``"car"``.
+      title: human name.
+      source: where the model comes from (thesis equation number).
+      states, input, parameters: the twin's variables.
+      dynamics: builds ``(f, g, h)`` from state symbols and parameter symbols.
+      mjcf: file name of the MJCF model inside the ``models`` package.
+      joint_positions: MuJoCo joint name -> its position as a linear expression
+        in the state names (e.g. ``"hitch": "x4 - x3"``).
+      rate_states: state name -> MuJoCo joint whose *velocity* that state is
+        (the hovercraft's yaw rate).
+      servos: velocity constraints enforced by actuators.
+      input_actuator: the one actuator the controller commands with ``u``.
+      input_is_servo: whether that actuator is a velocity servo (its gain is
+        then set from the servo rate) or applies ``u`` directly as a force.
+      output_site: site whose planar position is ``y = h(x)``.
+      apply_geometry: resizes bodies, geoms and sites of an ``mujoco.MjSpec`` to
+        the parameter values (e.g. the wheelbase).
+      typical_manoeuvre: size of a typical turn, for open-loop experiments.
+      state_bounds: state name -> (lower, upper) parameter names or numbers;
+        outside them the model is invalid (the car's steering angle).
+    """
+
+    name: str
+    title: str
+    source: str
+    states: tuple[StateVar, ...]
+    input: InputVar
+    parameters: tuple[Parameter, ...]
+    dynamics: Dynamics
+    mjcf: str
+    joint_positions: Mapping[str, str]
+    rate_states: Mapping[str, str]
+    servos: tuple[VelocityServo, ...]
+    input_actuator: str
+    input_is_servo: bool  # True: velocity servo tracking u; False: u is a force/torque
+    output_site: str
+    apply_geometry: Callable[[Any, Mapping[str, float]], None]
+    typical_manoeuvre: TypicalManoeuvre
+    state_bounds: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.states)
+
+    def parameter(self, name: str) -> Parameter:
+        """The declaration of parameter ``name``."""
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise ParameterError(f"{self.name} has no parameter {name!r}")
+
+    def symbolic(self) -> SymbolicModel:
+        """The symbolic twin, built once per spec (cached)."""
+        return _build_symbolic(self)
+
+    def bind(self, **params: float) -> Vehicle:
+        """This vehicle with parameter values (defaults for those not given)."""
+        return Vehicle(self, resolve_parameters(self.parameters, params, owner=self.name))
+
+
+def _symbol_for(p: Parameter) -> sp.Symbol:
+    # Sign assumptions from the valid range let sympy simplify sqrt(l**2) etc.
+    if p.lower >= 0 and (p.lower_open or p.nonzero):
+        return sp.Symbol(p.name, positive=True)
+    if p.lower >= 0:
+        return sp.Symbol(p.name, nonnegative=True)
+    return sp.Symbol(p.name, real=True, nonzero=p.nonzero or None)
+
+
+@functools.cache
+def _build_symbolic(spec: VehicleSpec) -> SymbolicModel:
+    x = sp.Matrix([sp.Symbol(s.name, real=True) for s in spec.states])
+    params = {p.name: _symbol_for(p) for p in spec.parameters}
+    f, g, h = spec.dynamics(x, params)
+    n = x.shape[0]
+    if f.shape != (n, 1) or g.shape != (n, 1) or h.shape != (2, 1):
+        raise ValueError(f"{spec.name}: dynamics must return f, g (n x 1) and h (2 x 1)")
+    return SymbolicModel(x=x, u=sp.Symbol("u", real=True), params=params, f=f, g=g, h=h)
+
+
+@functools.cache
+def _lambdified(spec: VehicleSpec) -> Callable[..., Any]:
+    sym = spec.symbolic()
+    args = (list(sym.x), list(sym.params.values()))
+    return sp.lambdify(args, [sym.f, sym.g, sym.h], modules="numpy", cse=True)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A vehicle spec with validated parameter values (SI units)."""
+
+    spec: VehicleSpec
+    params: Mapping[str, float]
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return len(self.spec.states)
+
+    @property
+    def v(self) -> float:
+        """Constant forward speed, m/s."""
+        return self.params["v"]
+
+    @property
+    def input_limit(self) -> float:
+        """Bound on ``|u|`` in the input's unit."""
+        return self.params[self.spec.input.limit_parameter]
+
+    def symbolic(self) -> SymbolicModel:
+        """The symbolic twin (parameters left as symbols)."""
+        return self.spec.symbolic()
+
+    def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) bounds of the valid state set, shape (n,) each."""
+        lower = np.full(self.n, -math.inf)
+        upper = np.full(self.n, math.inf)
+        for i, s in enumerate(self.spec.states):
+            if s.name in self.spec.state_bounds:
+                lo, hi = self.spec.state_bounds[s.name]
+                lower[i], upper[i] = self._value(lo), self._value(hi)
+        return lower, upper
+
+    def _value(self, ref: str | float) -> float:
+        if isinstance(ref, str):
+            return -self.params[ref[1:]] if ref.startswith("-") else self.params[ref]
+        return float(ref)
+
+    def fgh(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Evaluate the twin at one state.
+
+        Args:
+          x: state, shape (n,).
+
+        Returns:
+          f(x), g(x) with shape (n,), and h(x) with shape (2,).
+        """
+        f, g, h = _lambdified(self.spec)(list(x), list(self.params.values()))
+        return (
+            np.asarray(f, dtype=float).reshape(-1),
+            np.asarray(g, dtype=float).reshape(-1),
+            np.asarray(h, dtype=float).reshape(-1),
+        )
+
+    def xdot(self, x: np.ndarray, u: float) -> np.ndarray:
+        """``f(x) + g(x) u``, shape (n,)."""
+        f, g, _ = self.fgh(x)
+        return f + g * u
+
+    def output(self, x: np.ndarray) -> np.ndarray:
+        """``y = h(x)``, shape (2,), metres."""
+        return self.fgh(x)[2]

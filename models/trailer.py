@@ -1,0 +1,71 @@
+"""Standard 1-trailer pulled by a unicycle at constant speed, thesis eq. (4.13).
+
+State ``x = (x1, x2, x3, x4)``: tractor-axle position (m), tractor heading (rad),
+trailer heading (rad); input ``u = x3'`` (tractor yaw rate, rad/s); output
+``y = (x1 - L cos x4, x2 - L sin x4)``, the trailer's axle.
+
+The thesis prints the last row of (4.13) as ``(v/L) sin(x4 - x5)``; the state has
+four components, and the trailer's no-slip constraint gives ``sin(x3 - x4)``.
+The thesis does not state ``L`` or ``v``. Its point ``x0`` on Gamma* (Section
+4.4.2) satisfies ``H0 = L_f H0 = 0`` only for ``L = 10 m`` (both vanish to 1e-8
+there, and to no better than 1e-3 for L in [0, 5]); that is the default here.
+``v`` cancels from those equations; 5 m/s is this project's choice.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import sympy as sp
+
+from models.drawing import scale_drawing
+from models.parameters import Parameter
+from models.spec import InputVar, StateVar, TypicalManoeuvre, VehicleSpec, VelocityServo
+
+
+def dynamics(x: sp.Matrix, p: dict[str, sp.Symbol]) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
+    """(4.13), corrected: ``x4' = (v / L) sin(x3 - x4)``."""
+    x1, x2, x3, x4 = x
+    v, L = p["v"], p["L"]
+    f = sp.Matrix([v * sp.cos(x3), v * sp.sin(x3), 0, v / L * sp.sin(x3 - x4)])
+    g = sp.Matrix([0, 0, 1, 0])
+    return f, g, sp.Matrix([x1 - L * sp.cos(x4), x2 - L * sp.sin(x4)])
+
+
+def apply_geometry(mjspec, params: Mapping[str, float]) -> None:
+    """Scale the drawing so that the trailer axle sits ``L`` behind the hitch."""
+    drawn_length = -mjspec.site("trailer_axle").pos[0]
+    scale_drawing(mjspec, params["L"] / drawn_length)
+
+
+TRAILER = VehicleSpec(
+    name="trailer",
+    title="standard 1-trailer",
+    source="thesis eq. (4.13), corrected",
+    states=(
+        StateVar("x1", "m", "tractor-axle position, x"),
+        StateVar("x2", "m", "tractor-axle position, y"),
+        StateVar("x3", "rad", "tractor heading (unwrapped)"),
+        StateVar("x4", "rad", "trailer heading (unwrapped)"),
+    ),
+    input=InputVar("yaw_rate", "rad/s", "tractor heading rate x3'", limit_parameter="u_max"),
+    parameters=(
+        Parameter("v", 5.0, "m/s", "constant tractor speed", nonzero=True),
+        Parameter("L", 10.0, "m", "hitch-to-trailer-axle length", lower=0.0),
+        Parameter("u_max", 5.0, "rad/s", "tractor yaw-rate limit |u|", lower=0.0),
+    ),
+    dynamics=dynamics,
+    mjcf="trailer.xml",
+    joint_positions={"root_x": "x1", "root_y": "x2", "root_yaw": "x3", "hitch": "x4 - x3"},
+    rate_states={},
+    servos=(
+        VelocityServo("drive", "v", "tractor forward speed held at v"),
+        VelocityServo("tractor_no_slip", None, "lateral speed at the tractor axle held at 0"),
+        VelocityServo("trailer_no_slip", None, "lateral speed at the trailer axle held at 0"),
+    ),
+    input_actuator="yaw_rate",
+    input_is_servo=True,
+    output_site="trailer_axle",
+    apply_geometry=apply_geometry,
+    typical_manoeuvre=TypicalManoeuvre(amplitude=0.1, shapes_state=False),
+)
