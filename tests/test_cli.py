@@ -1,0 +1,79 @@
+"""The tflsim command line: default job, listing, model export, and one-line errors."""
+
+import json
+import math
+
+import mujoco
+import pytest
+
+from tflsim.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_default_job_runs_car_on_circle(capsys):
+    code, out, _ = run(capsys, "run", "--json")
+    assert code == 0
+    summary = json.loads(out)
+    assert summary["vehicle"] == "car" and summary["radius_m"] == 100.0
+    assert summary["duration_s"] == pytest.approx(2 * math.pi * 100 / 50, abs=1e-3)
+    # One lap: back where it started, heading advanced by 2 pi.
+    final = summary["final_state"]
+    assert final["x1"] == pytest.approx(0.0, abs=0.05) and final["x2"] == pytest.approx(-100.0, abs=0.05)
+    assert final["x3"] == pytest.approx(2 * math.pi, abs=1e-3)
+    assert summary["max_radial_error_m"] < 0.05 and summary["max_slip_mps"] < 0.05
+
+
+def test_no_arguments_means_run(capsys):
+    code, out, _ = run(capsys)
+    assert code == 0 and "car" in out and "x4" in out
+
+
+def test_list_vehicles(capsys):
+    code, out, _ = run(capsys, "list", "--json")
+    assert code == 0
+    rows = json.loads(out)
+    assert [r["name"] for r in rows] == ["unicycle", "car", "hovercraft", "trailer"]
+    assert rows[1]["parameters"]["l"]["range"] == "(0, inf)"
+
+
+def test_model_export_is_loadable(capsys, tmp_path):
+    target = tmp_path / "car.xml"
+    code, out, _ = run(capsys, "model", "car", "--param", "l=3", "--out", str(target))
+    assert code == 0 and "mujoco.viewer" in out
+    model = mujoco.MjModel.from_xml_path(str(target))
+    assert model.body("front_axle").pos[0] == pytest.approx(3.0)
+    assert [p.name for p in tmp_path.iterdir()] == ["car.xml"]  # no temporary left
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "--param", "v"], "malformed: write NAME=VALUE"),
+        (["run", "--param", "v=fast"], "'fast' is not a number"),
+        (["run", "--param", "v=0"], "'v' = 0.0 is out of range"),
+        (["run", "--param", "wheelbase=2"], "no parameter 'wheelbase'"),
+        (["model", "carr"], "did you mean 'car'"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(capsys, argv, message):
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    assert message in err and err.count("\n") == 1
+
+
+def test_radius_too_tight_fails_with_the_fix(capsys):
+    code, _, err = run(capsys, "run", "--radius", "2")
+    assert code == 1 and "use radius >" in err
+
+
+@pytest.mark.parametrize("where", ["missing/car.xml", "a_file/car.xml"])
+def test_unwritable_output_fails_cleanly(capsys, tmp_path, where):
+    (tmp_path / "a_file").write_text("not a directory")
+    code, _, err = run(capsys, "model", "car", "--out", str(tmp_path / where))
+    assert code == 1 and "failed" in err and err.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
