@@ -1,0 +1,149 @@
+"""The ``tflsim`` command line. A thin layer: parsing, printing, exit codes.
+
+Exit codes: 0 success, 1 a run or write failed, 2 bad arguments. Errors are one
+line on stderr naming the problem and the fix.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from models import VEHICLES, ParameterError, build_mjspec, get_vehicle
+from tflsim import __version__
+from tflsim.atomic import write_text_atomic
+from tflsim.steady_turn import steady_turn
+
+
+class UsageError(Exception):
+    """Bad command-line input (exit code 2)."""
+
+
+def parse_params(items: Sequence[str]) -> dict[str, float]:
+    """``["v=50", "l=15"]`` -> ``{"v": 50.0, "l": 15.0}``; raises :class:`UsageError`."""
+    params: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise UsageError(f"--param {item!r} is malformed: write NAME=VALUE, e.g. --param v=20")
+        try:
+            params[name.strip()] = float(value)
+        except ValueError:
+            raise UsageError(f"--param {item!r}: {value!r} is not a number") from None
+    return params
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    car = get_vehicle("car", **parse_params(args.param))
+    result = steady_turn(car, radius=args.radius, laps=args.laps)
+    final = result.states[-1]
+    summary = {
+        "vehicle": "car",
+        "job": "open-loop steady turn (closed-loop path following is not built yet)",
+        "params": dict(car.params),
+        "radius_m": result.radius_m,
+        "duration_s": float(result.times[-1]),
+        "final_state": dict(zip(car.spec.state_names, map(float, final))),
+        "max_radial_error_m": result.max_radial_error_m,
+        "max_slip_mps": result.max_slip_mps,
+    }
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(
+        f"tflsim {__version__}: car (v = {car.v:g} m/s, l = {car.params['l']:g} m) on a circle of "
+        f"radius {result.radius_m:g} m, open loop, {result.times[-1]:.1f} s (MuJoCo)"
+    )
+    for state, value in zip(car.spec.states, final):
+        print(f"  {state.name} = {value:12.4f} {state.unit:5s} {state.description}")
+    print(f"  max radial error  {result.max_radial_error_m:.3e} m")
+    print(f"  max slip speed    {result.max_slip_mps:.3e} m/s ({result.max_slip_mps / abs(car.v):.1e} of v)")
+    return 0
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    rows = [
+        {
+            "name": spec.name,
+            "title": spec.title,
+            "source": spec.source,
+            "states": [f"{s.name} [{s.unit}] {s.description}" for s in spec.states],
+            "input": f"{spec.input.name} [{spec.input.unit}]",
+            "parameters": {
+                p.name: {
+                    "default": p.default,
+                    "unit": p.unit,
+                    "range": p.valid_range,
+                    "description": p.description,
+                }
+                for p in spec.parameters
+            },
+        }
+        for spec in VEHICLES.values()
+    ]
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    for row in rows:
+        print(f"{row['name']:11s} {row['title']} ({row['source']}); input {row['input']}")
+        for name, p in row["parameters"].items():
+            print(f"    {name:9s} = {p['default']:<8g} {p['unit']:9s} {p['range']:22s} {p['description']}")
+    return 0
+
+
+def _cmd_model(args: argparse.Namespace) -> int:
+    vehicle = get_vehicle(args.vehicle, **parse_params(args.param))
+    xml = build_mjspec(vehicle).to_xml()
+    if args.out is None:
+        sys.stdout.write(xml)
+    else:
+        write_text_atomic(args.out, xml)
+        print(f"wrote {args.out} (open it with: python -m mujoco.viewer --mjcf {args.out})")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="tflsim", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"tflsim {__version__}")
+    sub = parser.add_subparsers(dest="command")
+
+    run = sub.add_parser("run", help="the default job: the car on a circle, open loop, in MuJoCo")
+    run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="car parameter")
+    run.add_argument("--radius", type=float, default=100.0, help="circle radius, m (default 100)")
+    run.add_argument("--laps", type=float, default=1.0, help="laps to simulate (default 1)")
+    run.add_argument("--json", action="store_true", help="print one JSON object")
+    run.set_defaults(func=_cmd_run)
+
+    lst = sub.add_parser("list", help="list vehicles and their parameters")
+    lst.add_argument("what", nargs="?", default="vehicles", choices=["vehicles"])
+    lst.add_argument("--json", action="store_true")
+    lst.set_defaults(func=_cmd_list)
+
+    model = sub.add_parser("model", help="write a vehicle's MJCF with parameters applied (for a viewer)")
+    model.add_argument("vehicle", help=f"one of {', '.join(VEHICLES)}")
+    model.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
+    model.add_argument("--out", help="output file (default: standard output)")
+    model.set_defaults(func=_cmd_model)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``tflsim`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        args = parser.parse_args(["run", *(argv or [])])
+    try:
+        return args.func(args)
+    except (UsageError, ParameterError) as error:
+        print(f"tflsim: error: {error}", file=sys.stderr)
+        return 2
+    except (ValueError, OSError) as error:
+        print(f"tflsim {args.command}: failed: {error}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
