@@ -105,9 +105,7 @@ def mujoco_rollout(physics: VehiclePhysics, x0: np.ndarray, u: np.ndarray) -> tu
     return physics.state_map.to_state(qpos, qvel), errors
 
 
-def ode_solution(
-    vehicle: Vehicle, history: InputHistory, times: np.ndarray, *, rtol: float = 1e-11
-) -> np.ndarray:
+def ode_solution(vehicle: Vehicle, history: InputHistory, times: np.ndarray, *, rtol: float = 1e-11) -> np.ndarray:
     """The ideal model's states (len(times), n) under ``history`` (scipy, DOP853)."""
 
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
@@ -162,9 +160,7 @@ def compare(
         position_error_m=float(np.linalg.norm(vehicle.output(states[-1]) - outputs[-1])),
         distance_m=float(np.sum(np.linalg.norm(np.diff(outputs, axis=0), axis=1))),
         heading_error_rad=float(np.max(np.abs(states[-1, angles] - ideal[-1, angles]))),
-        max_slip_mps={
-            name: float(np.max(np.abs(errors[:, i]))) for i, name in enumerate(physics.servo_names)
-        },
+        max_slip_mps={name: float(np.max(np.abs(errors[:, i]))) for i, name in enumerate(physics.servo_names)},
         speed_mps=abs(vehicle.v),
     )
 

@@ -84,9 +84,7 @@ def suggest(name: str, choices: Iterable[str]) -> str:
     return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
 
 
-def resolve_parameters(
-    declared: Iterable[Parameter], given: Mapping[str, float], *, owner: str
-) -> dict[str, float]:
+def resolve_parameters(declared: Iterable[Parameter], given: Mapping[str, float], *, owner: str) -> dict[str, float]:
     """Merge user values over defaults, validating each.
 
     Args:
@@ -104,7 +102,6 @@ def resolve_parameters(
     for name in given:
         if name not in by_name:
             raise ParameterError(
-                f"{owner} has no parameter {name!r}{suggest(name, by_name)} "
-                f"(its parameters: {', '.join(by_name)})"
+                f"{owner} has no parameter {name!r}{suggest(name, by_name)} (its parameters: {', '.join(by_name)})"
             )
     return {name: p.validate(given[name]) if name in given else p.default for name, p in by_name.items()}

@@ -76,9 +76,7 @@ def _effective_masses(model: mujoco.MjModel) -> np.ndarray:
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     moment = np.zeros((model.nu, model.nv))
-    mujoco.mju_sparse2dense(
-        moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind
-    )
+    mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
     solved = np.zeros_like(moment)
     mujoco.mj_solveM(model, data, solved, moment)
     return 1.0 / np.einsum("ij,ij->i", moment, solved)

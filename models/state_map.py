@@ -46,8 +46,7 @@ class StateMap:
         if model.njnt != len(spec.joint_positions):
             names = [model.joint(i).name for i in range(model.njnt)]
             raise ValueError(
-                f"{spec.name}: MJCF joints {names} do not match the declared "
-                f"joint table {list(spec.joint_positions)}"
+                f"{spec.name}: MJCF joints {names} do not match the declared joint table {list(spec.joint_positions)}"
             )
         symbols = [sp.Symbol(s) for s in spec.state_names]
         rows = []

@@ -41,6 +41,14 @@ def test_list_vehicles(capsys):
     assert rows[1]["parameters"]["l"]["range"] == "(0, inf)"
 
 
+def test_list_paths(capsys):
+    code, out, _ = run(capsys, "list", "paths", "--json")
+    assert code == 0
+    rows = {r["name"]: r for r in json.loads(out)}
+    assert rows["indy"]["options"] == {"knots": 38, "degree": 4}
+    assert "sine" in rows and "ontario" in rows
+
+
 def test_model_export_is_loadable(capsys, tmp_path):
     target = tmp_path / "car.xml"
     code, out, _ = run(capsys, "model", "car", "--param", "l=3", "--out", str(target))

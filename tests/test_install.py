@@ -19,6 +19,8 @@ assert "site-packages" in location.parts, location
 for name in VEHICLES:
     VehiclePhysics.build(get_vehicle(name))
 import tflsim.cli, controllers, paths
+for name in paths.NAMED:
+    paths.get_path(name)  # the named paths' data files are in the wheel
 print("ok", location)
 """
 
@@ -43,6 +45,8 @@ def test_wheel_contains_models_and_packages(wheel):
         assert f"models/{vehicle}.xml" in names
     for package in ("tflsim", "models", "controllers", "paths"):
         assert f"{package}/__init__.py" in names
+    for data in ("indy.csv", "ontario_humber_bluffs.csv", "ontario_credit_rouge.csv", "README.md"):
+        assert f"paths/data/{data}" in names
     assert not any(name.startswith("tests/") for name in names)
 
 

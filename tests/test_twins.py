@@ -54,9 +54,7 @@ def test_hovercraft_is_4_11_at_thesis_choices():
     sym, (x1, x2, x3, x4), p = twin("hovercraft")
     v = p["v"]
     reduced = sym.f.subs({p["m33"]: 1, p["d33"]: 0})
-    assert_equal(
-        reduced, sp.Matrix([v * sp.cos(x3) - v * sp.sin(x3), v * sp.sin(x3) + v * sp.cos(x3), x4, 0])
-    )
+    assert_equal(reduced, sp.Matrix([v * sp.cos(x3) - v * sp.sin(x3), v * sp.sin(x3) + v * sp.cos(x3), x4, 0]))
     assert_equal(sym.g.subs(p["m33"], 1), sp.Matrix([0, 0, 0, 1]))
     assert_equal(sym.h, sp.Matrix([x1, x2]))
     f, g = reduced, sp.Matrix([0, 0, 0, 1])

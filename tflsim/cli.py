@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from models import VEHICLES, ParameterError, build_mjspec, get_vehicle
+from paths import NAMED
 from tflsim import __version__
 from tflsim.atomic import write_text_atomic
 from tflsim.steady_turn import steady_turn
@@ -64,6 +65,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
+    if args.what == "paths":
+        named = [{"name": n, "description": p.description, "options": dict(p.options)} for n, p in NAMED.items()]
+        if args.json:
+            print(json.dumps(named, indent=2))
+            return 0
+        for row in named:
+            options = ", ".join(f"{k}={v:g}" for k, v in row["options"].items())
+            print(f"{row['name']:15s} {row['description']}" + (f"\n{'':15s} options: {options}" if options else ""))
+        return 0
     rows = [
         {
             "name": spec.name,
@@ -116,8 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.set_defaults(func=_cmd_run)
 
-    lst = sub.add_parser("list", help="list vehicles and their parameters")
-    lst.add_argument("what", nargs="?", default="vehicles", choices=["vehicles"])
+    lst = sub.add_parser("list", help="list vehicles and their parameters, or the built-in paths")
+    lst.add_argument("what", nargs="?", default="vehicles", choices=["vehicles", "paths"])
     lst.add_argument("--json", action="store_true")
     lst.set_defaults(func=_cmd_list)
 

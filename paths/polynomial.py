@@ -1,0 +1,96 @@
+"""Paths made of polynomial pieces: straight lines, parametric splines and the thesis's graph splines."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import BSpline, PPoly
+
+from paths.path import Path
+
+
+class PolynomialPath(Path):
+    """A piecewise-polynomial curve ``r(u)``, one polynomial per segment.
+
+    Args:
+      breaks: (n + 1,) increasing segment ends in the parameter ``u``.
+      coefficients: (n, k + 1, 2) power-basis coefficients per segment, highest
+        power first, in the local variable ``u - breaks[i]`` (scipy ``PPoly`` order).
+      closed: whether the curve is a loop (``r`` at the last break equals ``r`` at the first).
+      name: label.
+    """
+
+    def __init__(self, breaks: np.ndarray, coefficients: np.ndarray, *, closed: bool, name: str) -> None:
+        coefficients = np.asarray(coefficients, dtype=float)
+        if coefficients.ndim != 3 or coefficients.shape[0] != len(breaks) - 1 or coefficients.shape[2] != 2:
+            raise ValueError("coefficients must have shape (segments, degree + 1, 2)")
+        self.degree = coefficients.shape[1] - 1
+        # Derivative tables for orders 0..4, each (n, k + 1, 2), zero-padded on the left so
+        # that entry j always multiplies t^(k - j).
+        tables = [coefficients]
+        powers = np.arange(self.degree, -1, -1, dtype=float)
+        for _ in range(4):
+            shifted = np.zeros_like(coefficients)
+            shifted[:, 1:, :] = tables[-1][:, :-1, :] * powers[:-1, None]
+            tables.append(shifted)
+        self._tables = np.stack(tables)  # (5, n, k + 1, 2)
+        self._pairs = [tuple(zip(c[:, 0].tolist(), c[:, 1].tolist())) for c in coefficients]
+        self.coefficients = coefficients
+        super().__init__(breaks=breaks, closed=closed, name=name)
+
+    def _derivs(self, u: np.ndarray, segment: np.ndarray, order: int) -> np.ndarray:
+        u = np.asarray(u, dtype=float)
+        segment = np.asarray(segment)
+        t = (u - self.breaks[segment])[..., None]
+        out = np.empty((*u.shape, order + 1, 2))
+        for m in range(order + 1):
+            c = self._tables[m][segment]  # (..., k + 1, 2)
+            acc = c[..., 0, :]
+            for j in range(1, self.degree + 1):
+                acc = acc * t + c[..., j, :]
+            out[..., m, :] = acc
+        return out
+
+    def _eval2_many(self, u: np.ndarray, segment: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        c = self.coefficients[segment]  # (k, degree + 1, 2): one gather for all three
+        t = (u - self.breaks[segment])[:, None]
+        p = c[:, 0, :]
+        d1 = np.zeros_like(p)
+        d2 = np.zeros_like(p)
+        for j in range(1, self.degree + 1):
+            d2 = d2 * t + d1
+            d1 = d1 * t + p
+            p = p * t + c[:, j, :]
+        return p, d1, 2.0 * d2
+
+    def _eval2(self, u: float, segment: int) -> tuple[float, float, float, float, float, float]:
+        t = u - self._breaks_list[segment]
+        pairs = iter(self._pairs[segment])
+        px, py = next(pairs)
+        dx = dy = ddx = ddy = 0.0
+        for a, b in pairs:
+            ddx = ddx * t + dx
+            ddy = ddy * t + dy
+            dx = dx * t + px
+            dy = dy * t + py
+            px = px * t + a
+            py = py * t + b
+        return px, py, dx, dy, 2.0 * ddx, 2.0 * ddy
+
+
+def from_bspline(spline: BSpline, *, closed: bool, name: str, start: float, stop: float) -> PolynomialPath:
+    """A :class:`PolynomialPath` from a 2-D scipy ``BSpline`` restricted to ``[start, stop]``."""
+    pieces = [PPoly.from_spline(BSpline(spline.t, spline.c[:, j], spline.k)) for j in range(2)]
+    x = pieces[0].x
+    keep = (x[:-1] >= start - 1e-12) & (x[1:] <= stop + 1e-12) & (np.diff(x) > 1e-12 * max(1.0, stop - start))
+    breaks = np.append(x[:-1][keep], x[1:][keep][-1])
+    coefficients = np.stack([p.c[:, keep].T for p in pieces], axis=-1)
+    return PolynomialPath(breaks, coefficients, closed=closed, name=name)
+
+
+def line(start: tuple[float, float], heading: float, length: float, *, name: str = "line") -> PolynomialPath:
+    """A straight segment from ``start`` (m) along ``heading`` (rad), ``length`` m, parametrised by arc length."""
+    if not length > 0:
+        raise ValueError(f"line length must be positive, got {length!r} m")
+    direction = np.array([np.cos(heading), np.sin(heading)])
+    coefficients = np.stack([direction, np.asarray(start, dtype=float)])[None]
+    return PolynomialPath(np.array([0.0, float(length)]), coefficients, closed=False, name=name)

@@ -1,0 +1,120 @@
+"""Closest-point projection agrees with a brute-force dense search; warm, cold and batched agree."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from path_strategies import closed_paths, open_paths, query_points
+from scipy.optimize import minimize_scalar
+
+from paths import Circle, Sine, get_path
+
+
+def brute_force_distance(path, y: np.ndarray) -> float:
+    """Unsigned distance by dense sampling of the curve parameter, then bounded Brent refinement."""
+
+    def points(u: np.ndarray) -> np.ndarray:
+        return path._derivs(u, path._segment_of(u), 0)[..., 0, :]
+
+    n = 40_000
+    u = np.linspace(path.breaks[0], path.breaks[-1], n + 1)
+    d2 = np.sum((points(u) - y) ** 2, axis=1)
+    h = (path.breaks[-1] - path.breaks[0]) / n
+    best = float(d2.min())
+    for i in np.argsort(d2)[:8]:
+        r = minimize_scalar(
+            lambda x: float(np.sum((points(np.array(x)) - y) ** 2)),
+            bounds=(max(path.breaks[0], u[i] - h), min(path.breaks[-1], u[i] + h)),
+            method="bounded",
+            options={"xatol": 1e-13},
+        )
+        best = min(best, r.fun)
+    return float(np.sqrt(best))
+
+
+SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@SETTINGS
+@given(st.data())
+def test_project_matches_brute_force_on_random_loops(data):
+    path = data.draw(closed_paths())
+    y = data.draw(query_points(path))
+    p = path.project(y)
+    assert abs(abs(p.distance) - brute_force_distance(path, y)) < 1e-9
+    assert np.hypot(*(np.array(p.point) - y)) == pytest.approx(abs(p.distance), abs=1e-9)
+
+
+@SETTINGS
+@given(st.data())
+def test_project_matches_brute_force_on_random_open_paths(data):
+    path = data.draw(open_paths())
+    y = data.draw(query_points(path))
+    p = path.project(y)
+    assert abs(np.hypot(*(np.array(p.point) - y)) - brute_force_distance(path, y)) < 1e-9
+
+
+def test_sign_convention_left_positive():
+    circle = Circle(10.0)  # counter-clockwise: the inside is on the left
+    assert circle.project(np.array([3.0, 4.0])).distance == pytest.approx(5.0)
+    assert circle.project(np.array([0.0, -20.0])).distance == pytest.approx(-10.0)
+    cw = Circle(10.0, clockwise=True)
+    assert cw.project(np.array([3.0, 4.0])).distance == pytest.approx(-5.0)
+
+
+def test_closed_form_circle_and_arc_length():
+    circle = Circle(7.0, center=(1.0, 2.0))
+    rng = np.random.default_rng(0)
+    for y in rng.uniform(-20, 20, size=(50, 2)):
+        p = circle.project(y)
+        e = y - np.array([1.0, 2.0])
+        assert p.distance == pytest.approx(7.0 - np.hypot(*e), abs=1e-12)
+        assert p.s == pytest.approx(np.mod(np.arctan2(e[1], e[0]), 2 * np.pi) * 7.0, abs=1e-9)
+
+
+def test_near_self_approach_picks_the_right_branch():
+    # A long thin loop: two straights 20 m apart; points between them go to the nearer side.
+    path = get_path("indy")
+    rng = np.random.default_rng(3)
+    samples = path.polyline()
+    for y in samples[rng.integers(0, len(samples), 40)] + rng.normal(0, 15.0, (40, 2)):
+        assert abs(path.project(y).distance) == pytest.approx(brute_force_distance(path, y), abs=1e-9)
+
+
+def test_warm_start_follows_a_moving_point_like_cold_start():
+    path = get_path("indy-fine")
+    s = np.linspace(0.0, 3 * path.length, 3000)  # three laps
+    points = path.position(s) + 3.0 * path.frenet(s)["N"] * np.sin(s / 40.0)[:, None]
+    hint = None
+    for y in points:
+        warm = path.project(y, hint=hint)
+        cold = path.project(y)
+        assert warm.distance == pytest.approx(cold.distance, abs=1e-9)
+        gap = abs(warm.s - cold.s)
+        assert min(gap, path.length - gap) < 1e-6
+        hint = warm
+
+
+@pytest.mark.parametrize("name", ["indy", "ontario", "sine"])
+def test_batched_projection_equals_scalar(name):
+    path = get_path(name)
+    rng = np.random.default_rng(1)
+    s = rng.uniform(0, path.length, 200)
+    y = path.position(s) + rng.normal(0, 0.2 * min(path.tube_radius, 20.0), (200, 2))
+    u0, _, d0 = path.project_many(y)
+    scalar = [path.project(p) for p in y]
+    assert np.allclose(d0, [p.distance for p in scalar], atol=1e-9)
+    # Warm-started batch: one vehicle step (2.5 cm) with the default 2 iterations,
+    # a 0.7 m jump with 4.
+    step = y + 0.025 * rng.normal(size=y.shape)
+    _, _, d1 = path.project_many(step, hint_u=u0)
+    assert np.allclose(d1, [path.project(p).distance for p in step], atol=1e-9)
+    _, _, d2 = path.project_many(y + 0.5, hint_u=u0, iterations=4)
+    assert np.allclose(d2, [path.project(p).distance for p in y + 0.5], atol=1e-9)
+
+
+def test_open_path_end_is_reported():
+    sine = Sine(100.0, 100.0, x_start=0.0, x_end=500.0)
+    p = sine.project(np.array([600.0, 0.0]))
+    assert p.at_end and p.point[0] == pytest.approx(500.0)
+    assert not sine.implicit(np.array([600.0, 0.0])).valid
