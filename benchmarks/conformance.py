@@ -12,25 +12,12 @@ slip over |v| and the final output-position difference over the distance travell
 from __future__ import annotations
 
 import argparse
-import platform
 import time
 
-import mujoco
-import numpy as np
+from common import machine
 
 from models import VEHICLES, PhysicsOptions, get_vehicle
 from models.conformance import compare, standard_histories
-
-
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as info:
-            names = [line.split(":", 1)[1].strip() for line in info if line.startswith("model name")]
-        cpu = f"{names[0]} x {len(names)}" if names else cpu
-    except OSError:
-        pass
-    return f"{cpu}; Python {platform.python_version()}; mujoco {mujoco.__version__}; numpy {np.__version__}"
 
 
 def default_table(duration: float) -> list[str]:
