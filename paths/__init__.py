@@ -9,8 +9,10 @@
 from paths.analytic import Circle, Sine
 from paths.fitting import spline_through
 from paths.graph import GraphSpline
-from paths.path import Implicit, Path, Projection
+from paths.implicit import Implicit
+from paths.path import Path
 from paths.polynomial import PolynomialPath, line
+from paths.projection import Projection
 from paths.registry import NAMED, get_path, path_names
 from paths.validation import PathError
 

@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from paths.path import Implicit, Path
+from paths.implicit import graph_jet
+from paths.path import Path
 
 
 class Circle(Path):
@@ -65,19 +66,14 @@ class Circle(Path):
             -r * w * w * s,
         )
 
-    def implicit(self, y: np.ndarray, *, kind: str = "distance", hint=None) -> Implicit:
-        if kind != "polynomial":
-            return super().implicit(y, kind=kind, hint=hint)
-        e = np.asarray(y, dtype=float) - np.array(self.center)
-        third = np.zeros((2, 2, 2))
-        return Implicit(
-            value=float(e @ e - self.radius**2),
-            grad=2.0 * e,
-            hess=2.0 * np.eye(2),
-            third=third,
-            valid=True,
-            segment=0,
-        )
+    def _eval3(self, u: float, segment: int) -> tuple[float, ...]:
+        x, y, dx, dy, ddx, ddy = self._eval2(u, segment)
+        w2 = (self.direction / self.radius) ** 2
+        return x, y, dx, dy, ddx, ddy, -w2 * dx, -w2 * dy
+
+    def _kind_jet(self, y1: float, y2: float, kind: str) -> tuple[list[float], bool, int]:
+        ex, ey = y1 - self.center[0], y2 - self.center[1]
+        return [ex * ex + ey * ey - self.radius**2, 2.0 * ex, 2.0 * ey, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0], True, 0
 
 
 class Sine(Path):
@@ -124,21 +120,14 @@ class Sine(Path):
         c, s = math.cos(u / w), math.sin(u / w)
         return u, a * c, 1.0, -a / w * s, 0.0, -a / (w * w) * c
 
-    def implicit(self, y: np.ndarray, *, kind: str = "distance", hint=None) -> Implicit:
-        if kind != "graph":
-            return super().implicit(y, kind=kind, hint=hint)
-        y1, y2 = float(y[0]), float(y[1])
+    def _eval3(self, u: float, segment: int) -> tuple[float, ...]:
+        a, w = self.amplitude, self.w
+        c, s = math.cos(u / w), math.sin(u / w)
+        return u, a * c, 1.0, -a / w * s, 0.0, -a / (w * w) * c, 0.0, a / w**3 * s
+
+    def _kind_jet(self, y1: float, y2: float, kind: str) -> tuple[list[float], bool, int]:
         a, w = self.amplitude, self.w
         c, s = math.cos(y1 / w), math.sin(y1 / w)
-        hess = np.zeros((2, 2))
-        hess[0, 0] = a / w**2 * c
-        third = np.zeros((2, 2, 2))
-        third[0, 0, 0] = -a / w**3 * s
-        return Implicit(
-            value=y2 - a * c,
-            grad=np.array([a / w * s, 1.0]),
-            hess=hess,
-            third=third,
-            valid=bool(self.breaks[0] <= y1 <= self.breaks[-1]),
-            segment=int(self._segment_of(np.array(y1))),
-        )
+        valid = self.breaks[0] <= y1 <= self.breaks[-1]
+        segment = int(self._segment_of(np.array(y1)))
+        return graph_jet(y2, a * c, -a / w * s, -a / w**2 * c, a / w**3 * s), valid, segment

@@ -49,8 +49,26 @@ def _decide_closed(points: np.ndarray, closed: bool | None, widths: np.ndarray |
     return points, closed, widths
 
 
+def _fields(text: str) -> list[str]:
+    return [f.strip() for f in text.replace(";", ",").split(",")]
+
+
+def _column(header: list[str] | None, names: tuple[str, ...], default: int | None) -> int | None:
+    if header is not None:
+        lowered = [h.lower() for h in header]
+        for name in names:
+            if name in lowered:
+                return lowered.index(name)
+    return default
+
+
 def read_csv(file: str | FilePath, *, closed: bool | None = None) -> Waypoints:
-    """Waypoints from a CSV file (see the module docstring)."""
+    """Waypoints from a CSV file (see the module docstring).
+
+    Columns are chosen by header name where there is a header (``x_m``/``x`` and
+    ``y_m``/``y``; ``w_tr_right_m``, ``w_tr_left_m`` for track widths), otherwise
+    the first two columns are x and y. Fields may be separated by ``,`` or ``;``.
+    """
     file = FilePath(file)
     header: list[str] | None = None
     rows: list[list[float]] = []
@@ -59,11 +77,11 @@ def read_csv(file: str | FilePath, *, closed: bool | None = None) -> Waypoints:
         if not text:
             continue
         if text.startswith("#"):
-            fields = [f.strip() for f in text.lstrip("#").split(",")]
-            if header is None and len(fields) >= 2 and "x_m" in fields:
+            fields = _fields(text.lstrip("#"))
+            if header is None and _column(fields, ("x_m", "x"), None) is not None:
                 header = fields
             continue
-        fields = [f.strip() for f in text.replace(";", ",").split(",")]
+        fields = _fields(text)
         try:
             rows.append([float(f) for f in fields])
         except ValueError:
@@ -73,13 +91,15 @@ def read_csv(file: str | FilePath, *, closed: bool | None = None) -> Waypoints:
     if not rows:
         raise PathError(f"{file}: no waypoints found (expected rows 'x, y' in metres)")
     width = min(len(r) for r in rows)
-    if width < 2:
-        raise PathError(f"{file}: rows need at least two columns (x, y in metres)")
     data = np.array([r[:width] for r in rows])
-    widths = None
-    if header is not None and {"w_tr_right_m", "w_tr_left_m"} <= set(header):
-        widths = data[:, [header.index("w_tr_right_m"), header.index("w_tr_left_m")]]
-    points, closed, widths = _decide_closed(data[:, :2], closed, widths)
+    x_col, y_col = _column(header, ("x_m", "x"), 0), _column(header, ("y_m", "y"), 1)
+    if max(x_col, y_col) >= width:
+        raise PathError(
+            f"{file}: rows have {width} columns; x and y (metres) are expected in columns {x_col + 1} and {y_col + 1}"
+        )
+    right, left = _column(header, ("w_tr_right_m",), None), _column(header, ("w_tr_left_m",), None)
+    widths = data[:, [right, left]] if right is not None and left is not None else None
+    points, closed, widths = _decide_closed(data[:, [x_col, y_col]], closed, widths)
     return Waypoints(points=points, closed=closed, half_widths=widths)
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import make_lsq_spline
 
-from paths.path import Implicit
+from paths.implicit import graph_jet
 from paths.polynomial import PolynomialPath, from_bspline
 
 
@@ -40,6 +40,8 @@ class GraphSpline(PolynomialPath):
         xy[:, degree + 1 - a.shape[1] :, 1] = a[:, ::-1]
         self.knots = knots
         self.graph_coefficients = a
+        self._knot_list = knots.tolist()
+        self._descending = [row[::-1].tolist() for row in a]
         super().__init__(knots, xy, closed=False, name=name)
 
     @classmethod
@@ -62,32 +64,16 @@ class GraphSpline(PolynomialPath):
         # The y1 component of the fit is y1 itself; keep the y2 polynomials, ascending.
         return cls(pieces.breaks, pieces.coefficients[:, ::-1, 1], name=name)
 
-    def implicit(self, y: np.ndarray, *, kind: str = "distance", hint=None) -> Implicit:
-        if kind != "graph":
-            return super().implicit(y, kind=kind, hint=hint)
-        y1, y2 = float(y[0]), float(y[1])
+    def _kind_jet(self, y1: float, y2: float, kind: str) -> tuple[list[float], bool, int]:
+        """alpha_i = y2 - p_i(y1): the polynomial of the knot interval holding y1 (bumpless
+        switching: the spline is C^3, so the jet is continuous across knots)."""
         i = int(self._segment_of(np.array(y1)))
-        t = y1 - self.knots[i]
-        c = self.graph_coefficients[i]
-        powers = np.arange(len(c))
-        p = [sum(c[j] * _falling(j, m) * t ** (j - m) for j in powers if j >= m) for m in range(4)]
-        hess = np.zeros((2, 2))
-        hess[0, 0] = -p[2]
-        third = np.zeros((2, 2, 2))
-        third[0, 0, 0] = -p[3]
-        return Implicit(
-            value=y2 - p[0],
-            grad=np.array([-p[1], 1.0]),
-            hess=hess,
-            third=third,
-            valid=bool(self.knots[0] <= y1 <= self.knots[-1]),
-            segment=i,
-        )
-
-
-def _falling(j: int, m: int) -> float:
-    """j (j - 1) ... (j - m + 1)."""
-    out = 1.0
-    for r in range(m):
-        out *= j - r
-    return out
+        t = y1 - self._knot_list[i]
+        p = d1 = d2 = d3 = 0.0
+        for a in self._descending[i]:  # Horner, carrying three derivatives
+            d3 = d3 * t + d2
+            d2 = d2 * t + d1
+            d1 = d1 * t + p
+            p = p * t + a
+        valid = self._knot_list[0] <= y1 <= self._knot_list[-1]
+        return graph_jet(y2, p, d1, 2.0 * d2, 6.0 * d3), valid, i

@@ -1,12 +1,13 @@
 """The path type: a plane curve made of segments, with arc length, Frenet data and projection.
 
 A subclass supplies the segment breakpoints of its own parameter ``u`` and the
-derivatives of the position in ``u`` (:meth:`Path._derivs`, vectorised, and
-:meth:`Path._eval2`, a scalar fast path for projection). Everything else is
-here: the arc-length table (Gauss-Legendre per segment), positions and
-derivatives in arc length ``s``, curvature and its derivatives, the signed
-cross-track error (left of the direction of travel positive) and closest-point
-projection, warm-started in O(1) per query and globally correct from a cold start.
+derivatives of the position in ``u``: :meth:`Path._derivs` (vectorised) and the
+scalar fast paths :meth:`Path._eval2` (projection) and :meth:`Path._eval3` (the
+implicit function's jet). Everything else is here: an arc-length table (adaptive
+Gauss-Legendre, then a Chebyshev series per interval for O(1) look-ups),
+positions and derivatives in arc length ``s``, curvature and its derivatives,
+the tube radius, and the entry points of projection (:mod:`paths.projection`)
+and of the implicit functions (:mod:`paths.implicit`).
 """
 
 from __future__ import annotations
@@ -14,77 +15,45 @@ from __future__ import annotations
 import bisect
 import functools
 import math
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 from scipy.spatial import cKDTree
 
-from paths.frenet import arc_length_derivatives, frenet, signed_distance_derivatives
+from paths import projection as _projection
+from paths.frenet import arc_length_derivatives, frenet
+from paths.implicit import Implicit, distance_jet
+from paths.projection import Projection
 
 _GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(10)
+_CHEB_POINTS = 16
+_CHEB_NODES = np.cos(np.pi * (np.arange(_CHEB_POINTS) + 0.5) / _CHEB_POINTS)
+_CHEB_FROM_VALUES = np.linalg.inv(np.polynomial.chebyshev.chebvander(_CHEB_NODES, _CHEB_POINTS - 1))
 
 
-class Projection(NamedTuple):
-    """Closest point of a path to a query point.
-
-    Attributes:
-      u: the path's own parameter there.
-      segment: index of the segment holding ``u``.
-      distance: signed distance, m, left of the direction of travel positive.
-      point: (2,) closest point, m.
-      at_end: the closest point is an end of an open path (not a perpendicular foot).
-      path: the path projected on.
-    """
-
-    u: float
-    segment: int
-    distance: float
-    point: tuple[float, float]
-    at_end: bool
-    path: Path
-
-    @property
-    def s(self) -> float:
-        """Arc length of the closest point, m, in [0, length) (computed on demand: it is
-        not needed on a controller's hot path)."""
-        s = float(self.path._s_of_u(np.array(self.u)))
-        return s - self.path.length if self.path.closed and s >= self.path.length else s
-
-    def __repr__(self) -> str:
-        return (
-            f"Projection(u={self.u!r}, segment={self.segment}, distance={self.distance!r}, "
-            f"point={self.point!r}, at_end={self.at_end})"
-        )
-
-
-@dataclass(frozen=True)
-class Implicit:
-    """An implicit function gamma(y) of the path (zero on it) and its derivatives at one point.
+class Samples(NamedTuple):
+    """Points evenly spaced in arc length, for the cold search and for polylines.
 
     Attributes:
-      value: gamma(y). For the signed distance, m (left positive).
-      grad: (2,) first partials. hess: (2, 2) second. third: (2, 2, 2) third.
-      valid: gamma is smooth here (inside the tube; in a graph path's domain).
-      segment: the segment whose expression was used (graph paths switch per knot interval).
-      projection: the closest point, for the signed distance; else ``None``.
+      s, u, segment: (k,) arc length (m), parameter and segment of each sample.
+      xy: (k, 2) positions, m.
+      tree: KD-tree on ``xy``.
+      max_spacing: the largest distance between neighbouring samples, m.
     """
 
-    value: float
-    grad: np.ndarray
-    hess: np.ndarray
-    third: np.ndarray
-    valid: bool
-    segment: int
-    projection: Projection | None = None
+    s: np.ndarray
+    u: np.ndarray
+    segment: np.ndarray
+    xy: np.ndarray
+    tree: cKDTree
+    max_spacing: float
 
 
 class Path:
     """A plane curve parametrised segment-wise by ``u``, exposed in arc length ``s``.
 
     Subclasses call ``super().__init__(breaks=..., closed=..., name=...)`` and
-    implement :meth:`_derivs` and :meth:`_eval2`.
+    implement :meth:`_derivs` and :meth:`_eval2` (and, for speed, :meth:`_eval3`).
     """
 
     def __init__(self, *, breaks: np.ndarray, closed: bool, name: str) -> None:
@@ -136,6 +105,19 @@ class Path:
         self.length = float(self._table_s[-1])
         self._segment_max_kappa = np.zeros(len(self.breaks) - 1)
         np.maximum.at(self._segment_max_kappa, seg, kappa)
+        self._build_chebyshev_arc_length(a, b, seg)
+
+    def _build_chebyshev_arc_length(self, a: np.ndarray, b: np.ndarray, seg: np.ndarray) -> None:
+        """s on each table interval as a Chebyshev series in z in [-1, 1]: the integral of
+        the speed's interpolant at 16 Chebyshev points, for O(1) look-ups."""
+        half = 0.5 * (b - a)
+        nodes = a[:, None] + half[:, None] * (1.0 + _CHEB_NODES)
+        d = self._derivs(nodes, np.broadcast_to(seg[:, None], nodes.shape), 1)
+        speed_series = np.hypot(d[..., 1, 0], d[..., 1, 1]) @ _CHEB_FROM_VALUES.T
+        self._cheb = np.polynomial.chebyshev.chebint(speed_series, lbnd=-1, axis=1) * half[:, None]
+        self._cheb_lists = self._cheb.tolist()
+        self._table_u_list = self._table_u.tolist()
+        self._table_s_list = self._table_s.tolist()
 
     # -- what a subclass supplies -------------------------------------------------
 
@@ -147,29 +129,72 @@ class Path:
         """Scalar ``(x, y, x', y', x'', y'')`` at ``u`` in ``segment`` (projection's hot path)."""
         raise NotImplementedError
 
+    def _eval3(self, u: float, segment: int) -> tuple[float, ...]:
+        """Scalar ``(x, y, x', y', x'', y'', x''', y''')``; subclasses may specialise it."""
+        return tuple(self._derivs(np.array(u), np.array(segment), 3).reshape(-1).tolist())
+
+    def _eval2_at(self, u: float) -> tuple[float, float, float, float, float, float]:
+        """:meth:`_eval2` at any ``u`` (wrapped on closed paths), finding its segment."""
+        if self.closed:
+            u = self.breaks[0] + (u - self.breaks[0]) % self.period
+        seg = min(max(bisect.bisect_right(self._breaks_list, u) - 1, 0), len(self._breaks_list) - 2)
+        return self._eval2(u, seg)
+
+    def _eval2_many(self, u: np.ndarray, segment: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Vectorised ``r, r', r''``, each (k, 2); subclasses may specialise it for speed."""
+        d = self._derivs(u, segment, 2)
+        return d[:, 0, :], d[:, 1, :], d[:, 2, :]
+
     # -- parameter and arc length -------------------------------------------------
 
     def _segment_of(self, u: np.ndarray) -> np.ndarray:
         return np.clip(np.searchsorted(self.breaks, u, side="right") - 1, 0, len(self.breaks) - 2)
+
+    def _segment_near(self, u: np.ndarray, segment: np.ndarray) -> np.ndarray:
+        """Segments holding ``u`` (wrapped), found by walking from ``segment``: O(1) per
+        query when the parameter moved little (a vehicle's step), unlike a binary search."""
+        segment = np.array(segment, dtype=int)
+        last = len(self.breaks) - 2
+        for _ in range(4):
+            below = u < self.breaks[segment]
+            above = u > self.breaks[segment + 1]
+            if not (below.any() or above.any()):
+                return segment
+            segment = np.clip(segment - below + above, 0, last)
+        return self._segment_of(u)  # moved far: search
 
     def _wrap_u(self, u: np.ndarray) -> np.ndarray:
         if self.closed:
             return self.breaks[0] + np.mod(u - self.breaks[0], self.period)
         return np.clip(u, self.breaks[0], self.breaks[-1])
 
-    def _s_of_u(self, u: np.ndarray, segment: np.ndarray | None = None) -> np.ndarray:
+    def _s_of_u(self, u: np.ndarray) -> np.ndarray:
         u = np.asarray(u, dtype=float)
         j = np.clip(np.searchsorted(self._table_u, u, side="right") - 1, 0, len(self._table_seg) - 1)
-        start = self._table_u[j]
-        half = 0.5 * (u - start)
-        nodes = start[..., None] + half[..., None] * (1.0 + _GAUSS_NODES)
-        d = self._derivs(nodes, np.broadcast_to(self._table_seg[j][..., None], nodes.shape), 1)
-        speed = np.hypot(d[..., 1, 0], d[..., 1, 1])
-        return self._table_s[j] + half * (speed @ _GAUSS_WEIGHTS)
+        a, b = self._table_u[j], self._table_u[j + 1]
+        z = 2.0 * (u - a) / (b - a) - 1.0
+        c = self._cheb[j]
+        b1 = np.zeros_like(z)
+        b2 = np.zeros_like(z)
+        for k in range(c.shape[-1] - 1, 0, -1):  # Clenshaw's recurrence
+            b1, b2 = 2.0 * z * b1 - b2 + c[..., k], b1
+        return self._table_s[j] + z * b1 - b2 + c[..., 0]
 
     def s_of_u(self, u: np.ndarray) -> np.ndarray:
         """Arc length (m) at parameter values ``u`` (...)."""
         return self._s_of_u(self._wrap_u(np.asarray(u, dtype=float)))
+
+    def s_at(self, u: float, segment: int | None = None) -> float:
+        """Arc length (m) at one parameter value, in O(1): in [0, length) on a closed path."""
+        table = self._table_u_list
+        j = min(max(bisect.bisect_right(table, u) - 1, 0), len(table) - 2)
+        z = 2.0 * (u - table[j]) / (table[j + 1] - table[j]) - 1.0
+        c = self._cheb_lists[j]
+        b1 = b2 = 0.0
+        for k in range(len(c) - 1, 0, -1):
+            b1, b2 = 2.0 * z * b1 - b2 + c[k], b1
+        s = self._table_s_list[j] + z * b1 - b2 + c[0]
+        return s - self.length if self.closed and s >= self.length else s
 
     def u_of_s(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Parameter and segment at arc lengths ``s`` (...), wrapped on closed paths."""
@@ -221,7 +246,7 @@ class Path:
     # -- sampling and cold-start search ---------------------------------------------
 
     @functools.cached_property
-    def _samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, cKDTree, float]:
+    def _samples(self) -> Samples:
         """Samples evenly spaced in arc length (s, u, segment, xy), a KD-tree, and the spacing (m).
 
         The spacing is a tenth of the smallest radius of curvature (and at most
@@ -233,8 +258,8 @@ class Path:
         s = np.linspace(0.0, self.length, n, endpoint=not self.closed)
         u, seg = self.u_of_s(s)
         xy = self._derivs(u, seg, 0)[..., 0, :]
-        gap = float(np.hypot(*np.diff(xy, axis=0).T).max())
-        return s, u, seg, xy, cKDTree(xy), gap
+        spacing = float(np.hypot(*np.diff(xy, axis=0).T).max())
+        return Samples(s, u, seg, xy, cKDTree(xy), spacing)
 
     @functools.cached_property
     def tube_radius(self) -> float:
@@ -245,7 +270,7 @@ class Path:
         latter from the samples, less their spacing to stay on the safe side.
         """
         radius = 1.0 / max(self.max_curvature, 1e-12)
-        s, _, _, xy, tree, gap = self._samples
+        s, _, _, xy, tree, gap = self._samples  # gap: the largest sample spacing
         extent = float(np.hypot(*np.ptp(xy, axis=0)))
         pairs = tree.query_pairs(min(2.0 * radius, extent), output_type="ndarray")
         if len(pairs) == 0:
@@ -262,227 +287,88 @@ class Path:
     def polyline(self, spacing: float | None = None) -> np.ndarray:
         """Points along the path (k, 2), about ``spacing`` m apart (default: the search samples)."""
         if spacing is None:
-            return self._samples[3]
+            return self._samples.xy
         n = max(2, math.ceil(self.length / spacing) + 1)
         return self.position(np.linspace(0.0, self.length, n, endpoint=not self.closed))
 
-    # -- projection ----------------------------------------------------------------
-
-    def _newton(self, y1: float, y2: float, u: float, seg: int) -> Projection:
-        """The local minimum of |r(u) - y| reached by Newton's method from ``u``."""
-        breaks = self._breaks_list
-        last = len(breaks) - 2
-        at_end = False
-        for _ in range(50):
-            x, yy, dx, dy, ddx, ddy = self._eval2(u, seg)
-            ex, ey = x - y1, yy - y2
-            g = ex * dx + ey * dy
-            speed2 = dx * dx + dy * dy
-            gp = speed2 + ex * ddx + ey * ddy
-            # Newton where the distance is convex; a Gauss-Newton step (always descent) beyond.
-            step = -g / gp if gp > 0.1 * speed2 else -g / speed2
-            # Converged to 1e-10 m along the path: the distance (stationary there) is exact.
-            if abs(step) * math.sqrt(speed2) < 1e-10 or at_end:
-                break
-            width = breaks[seg + 1] - breaks[seg]
-            if abs(step) > width:
-                step = math.copysign(width, step)
-            u += step
-            while u < breaks[seg]:
-                if seg > 0:
-                    seg -= 1
-                elif self.closed:
-                    seg, u = last, u + self.period
-                else:
-                    u, at_end = breaks[0], True
-                    break
-            while u > breaks[seg + 1]:
-                if seg < last:
-                    seg += 1
-                elif self.closed:
-                    seg, u = 0, u - self.period
-                else:
-                    u, at_end = breaks[-1], True
-                    break
-        distance = ((y2 - yy) * dx - (y1 - x) * dy) / math.sqrt(speed2)  # (y - r) . N
-        return Projection(u, seg, distance, (x, yy), at_end, self)
+    # -- projection and the implicit functions --------------------------------------
 
     def project(self, y: np.ndarray, *, hint: Projection | None = None) -> Projection:
-        """Closest point of the path to ``y`` (2,).
+        """Closest point of the path to ``y`` (2,), m.
 
         Args:
           y: query point, m.
           hint: the previous projection of a nearby point (a vehicle's last step):
-            Newton from there costs O(1). Without it, a KD-tree search over dense
-            samples finds every candidate branch and the best local minimum wins.
+            Newton from there costs O(1). Without it (or if Newton does not converge
+            inside the tube), a KD-tree search finds every nearby branch and the best wins.
         """
-        y1, y2 = float(y[0]), float(y[1])
-        if hint is not None:
-            p = self._newton(y1, y2, hint.u, hint.segment)
-            # Inside the tube the closest point is unique, so this local minimum is it.
-            if not p.at_end and abs(p.distance) < self.tube_radius:
-                return p
-        return self._cold_project(y1, y2)
-
-    def _cold_project(self, y1: float, y2: float) -> Projection:
-        _, sample_u, _, xy, tree, gap = self._samples
-        nearest, _ = tree.query((y1, y2))
-        candidates = np.sort(tree.query_ball_point((y1, y2), nearest + gap + 1e-9))
-        # One bracketed search per run of consecutive samples (a branch of the path near y).
-        runs = np.split(candidates, np.flatnonzero(np.diff(candidates) > 1) + 1)
-        last = len(sample_u) - 1
-        best = None
-        starts = []
-        for run in runs:
-            d2 = (xy[run, 0] - y1) ** 2 + (xy[run, 1] - y2) ** 2
-            # Every local minimum of the sampled distance: near the evolute the distance is
-            # flat and the best sample need not be next to the best minimum.
-            inner = np.ones(len(run), dtype=bool)
-            inner[1:] &= d2[1:] <= d2[:-1]
-            inner[:-1] &= d2[:-1] <= d2[1:]
-            starts.extend(run[inner].tolist())
-        for i in starts:
-            # A sample no farther than its neighbours: a local minimum lies between them.
-            if self.closed:
-                lo = sample_u[i - 1] - (self.period if i == 0 else 0.0)
-                hi = sample_u[i + 1] if i < last else sample_u[0] + self.period
-            else:
-                lo, hi = sample_u[max(i - 1, 0)], sample_u[min(i + 1, last)]
-            u, dist2 = self._bracketed_minimum(y1, y2, float(lo), float(hi), float(sample_u[i]))
-            if best is None or dist2 < best[1]:
-                best = (u, dist2)
-        u = float(self._wrap_u(np.array(best[0])))
-        seg = int(self._segment_of(np.array(u)))
-        at_end = not self.closed and (u <= self.breaks[0] or u >= self.breaks[-1])
-        x, yy, dx, dy, _, _ = self._eval2(u, seg)
-        distance = ((y2 - yy) * dx - (y1 - x) * dy) / math.hypot(dx, dy)
-        return Projection(u, seg, distance, (x, yy), at_end, self)
-
-    def _eval2_at(self, u: float) -> tuple[float, float, float, float, float, float]:
-        if self.closed:
-            u = self.breaks[0] + (u - self.breaks[0]) % self.period
-        seg = min(max(bisect.bisect_right(self._breaks_list, u) - 1, 0), len(self._breaks_list) - 2)
-        return self._eval2(u, seg)
-
-    def _bracketed_minimum(self, y1: float, y2: float, lo: float, hi: float, u: float) -> tuple[float, float]:
-        """Minimum of |r(u) - y|^2 on [lo, hi]: Newton on its derivative, kept inside a
-        shrinking bracket (bisection where Newton would leave it). Robust where the
-        distance is flat, near the evolute."""
-
-        def slope(v: float) -> tuple[float, float, float]:
-            x, yy, dx, dy, ddx, ddy = self._eval2_at(v)
-            ex, ey = x - y1, yy - y2
-            return ex * dx + ey * dy, dx * dx + dy * dy + ex * ddx + ey * ddy, ex * ex + ey * ey
-
-        g_u, _, d_u = slope(u)
-        if g_u == 0.0:
-            return u, d_u
-        # The distance falls from u towards one side: bracket that side.
-        lo, hi = (u, hi) if g_u < 0.0 else (lo, u)
-        g_lo, _, d_lo = slope(lo)
-        g_hi, _, d_hi = slope(hi)
-        if g_lo > 0.0 or g_hi < 0.0:
-            # No sign change (a flat or round-off-level slope at an end, e.g. on a normal
-            # beyond the centre of curvature): a derivative-free search decides.
-            r = minimize_scalar(
-                lambda v: slope(v)[2],
-                bounds=(lo, hi),
-                method="bounded",
-                options={"xatol": 1e-14 * (1.0 + abs(u))},
-            )
-            return min([(lo, d_lo), (hi, d_hi), (float(r.x), float(r.fun))], key=lambda item: item[1])
-        for _ in range(200):
-            g, gp, _ = slope(u)
-            if g < 0.0:
-                lo = u
-            else:
-                hi = u
-            step = -g / gp if gp > 0.0 else math.inf
-            candidate = u + step
-            if not lo < candidate < hi:
-                candidate = 0.5 * (lo + hi)
-            if abs(candidate - u) <= 1e-15 * (1.0 + abs(u)) or hi - lo <= 1e-15 * (1.0 + abs(u)):
-                u = candidate
-                break
-            u = candidate
-        return u, slope(u)[2]
-
-    def _eval2_many(self, u: np.ndarray, segment: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Vectorised ``r, r', r''``, each (k, 2); subclasses may specialise it for speed."""
-        d = self._derivs(u, segment, 2)
-        return d[:, 0, :], d[:, 1, :], d[:, 2, :]
+        return _projection.project(self, float(y[0]), float(y[1]), hint)
 
     def project_many(
-        self, y: np.ndarray, *, hint_u: np.ndarray | None = None, iterations: int = 2
+        self,
+        y: np.ndarray,
+        *,
+        hint_u: np.ndarray | None = None,
+        hint_segment: np.ndarray | None = None,
+        iterations: int = 2,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Batched projection of many points (vehicles) at once.
 
         Args:
           y: (k, 2) query points, m.
           hint_u: (k,) parameters of the previous projections; ``None`` cold-starts each.
+          hint_segment: (k,) their segments (saves a binary search per query).
           iterations: Newton iterations of the warm-started batch (2 suffice for a
             vehicle's motion in one step: the error squares each time).
 
         Returns:
-          u (k,), segment (k,), signed distance (k,) in m. Queries whose warm start
-          left the safe tube are re-solved with the cold search.
+          u (k,), segment (k,), signed distance (k,) in m. Queries that did not
+          converge inside the tube are re-solved with the cold search.
         """
-        y = np.asarray(y, dtype=float)
-        if hint_u is None:
-            results = [self._cold_project(p[0], p[1]) for p in y]
-            return (
-                np.array([r.u for r in results]),
-                np.array([r.segment for r in results]),
-                np.array([r.distance for r in results]),
-            )
-        u = np.asarray(hint_u, dtype=float)
-        y1, y2 = y[:, 0], y[:, 1]
-        for _ in range(iterations):
-            seg = self._segment_of(u)
-            r, r1, r2 = self._eval2_many(u, seg)
-            ex, ey = r[:, 0] - y1, r[:, 1] - y2
-            dx, dy = r1[:, 0], r1[:, 1]
-            speed2 = dx * dx + dy * dy
-            g = ex * dx + ey * dy
-            gp = speed2 + ex * r2[:, 0] + ey * r2[:, 1]
-            # The distance at this evaluation; the last step changes it only to second order.
-            distance = (dx * -ey - dy * -ex) / np.sqrt(speed2)
-            u = self._wrap_u(u - g / np.where(gp > 0.1 * speed2, gp, speed2))
-        seg = self._segment_of(u)
-        unsafe = np.abs(distance) >= self.tube_radius
-        if not self.closed:
-            unsafe |= (u <= self.breaks[0]) | (u >= self.breaks[-1])
-        for i in np.flatnonzero(unsafe):
-            p = self._cold_project(y[i, 0], y[i, 1])
-            u[i], seg[i], distance[i] = p.u, p.segment, p.distance
-        return u, seg, distance
-
-    # -- the implicit function ------------------------------------------------------
+        return _projection.project_many(self, y, hint_u, iterations, hint_segment)
 
     #: Names of the implicit functions :meth:`implicit` offers; subclasses may add more.
     implicit_kinds: tuple[str, ...] = ("distance",)
 
+    def jet(
+        self, y: np.ndarray, *, kind: str = "distance", hint: Projection | None = None
+    ) -> tuple[list[float], bool, int, Projection | None]:
+        """An implicit function's value and partials at ``y`` as a flat jet (the fast path).
+
+        Returns:
+          (jet, valid, segment, projection): the jet in the order of
+          :mod:`paths.implicit`; whether gamma is smooth there; the segment used;
+          the closest point (for the signed distance, else ``None``).
+        """
+        if kind == "distance":
+            p = self.project(y, hint=hint)
+            _, _, dx, dy, ddx, ddy, dddx, dddy = self._eval3(p.u, p.segment)
+            speed2 = dx * dx + dy * dy
+            speed = math.sqrt(speed2)
+            c2 = dx * ddy - dy * ddx
+            kappa = c2 / (speed2 * speed)
+            dkappa = ((dx * dddy - dy * dddx) * speed2 - 3.0 * c2 * (dx * ddx + dy * ddy)) / speed2**3
+            d = p.distance
+            valid = not p.at_end and abs(d) < self.tube_radius and abs(kappa * d) < 1.0
+            return distance_jet((dx / speed, dy / speed), kappa, dkappa, d), valid, p.segment, p
+        if kind not in self.implicit_kinds:
+            raise ValueError(f"path {self.name!r} offers implicit functions {self.implicit_kinds}, not {kind!r}")
+        jet, valid, segment = self._kind_jet(float(y[0]), float(y[1]), kind)
+        return jet, valid, segment, None
+
+    def _kind_jet(self, y1: float, y2: float, kind: str) -> tuple[list[float], bool, int]:
+        """Jet of a subclass's own implicit function ``kind`` (one of ``implicit_kinds``)."""
+        raise ValueError(f"path {self.name!r} has no implicit function {kind!r}")
+
     def implicit(self, y: np.ndarray, *, kind: str = "distance", hint: Projection | None = None) -> Implicit:
         """An implicit function of the path at ``y`` (2,) with partials up to 3rd order.
 
-        ``"distance"`` (every path): the signed distance, smooth where
-        ``|d| < 1 / |kappa|`` at the closest point. Subclasses add exact forms such
-        as ``"graph"`` (``y2 - p(y1)``) where the path is a graph.
+        ``"distance"`` (every path): the signed distance, smooth inside the tube
+        (``|d| < tube_radius``). Subclasses add exact forms such as ``"graph"``
+        (``y2 - p(y1)``, graph paths) or ``"polynomial"`` (the circle's ``|y - c|^2 - R^2``).
         """
-        if kind != "distance":
-            raise ValueError(f"path {self.name!r} offers implicit functions {self.implicit_kinds}, not {kind!r}")
-        p = self.project(y, hint=hint)
-        f = frenet(self._derivs(np.array(p.u), np.array(p.segment), 4))
-        grad, hess, third = signed_distance_derivatives(np.array(p.distance), f)
-        return Implicit(
-            value=p.distance,
-            grad=grad,
-            hess=hess,
-            third=third,
-            valid=bool(abs(p.distance * f["kappa"]) < 1.0) and not p.at_end,
-            segment=p.segment,
-            projection=p,
-        )
+        jet, valid, segment, p = self.jet(y, kind=kind, hint=hint)
+        return Implicit.from_jet(jet, valid=valid, segment=segment, projection=p)
 
     # -- track limits ---------------------------------------------------------------
 

@@ -62,6 +62,16 @@ class PolynomialPath(Path):
             p = p * t + c[:, j, :]
         return p, d1, 2.0 * d2
 
+    def _eval3(self, u: float, segment: int) -> tuple[float, ...]:
+        t = u - self._breaks_list[segment]
+        px = py = dx = dy = ddx = ddy = dddx = dddy = 0.0
+        for a, b in self._pairs[segment]:  # Horner, carrying three derivatives
+            dddx, dddy = dddx * t + ddx, dddy * t + ddy
+            ddx, ddy = ddx * t + dx, ddy * t + dy
+            dx, dy = dx * t + px, dy * t + py
+            px, py = px * t + a, py * t + b
+        return px, py, dx, dy, 2.0 * ddx, 2.0 * ddy, 6.0 * dddx, 6.0 * dddy
+
     def _eval2(self, u: float, segment: int) -> tuple[float, float, float, float, float, float]:
         t = u - self._breaks_list[segment]
         pairs = iter(self._pairs[segment])

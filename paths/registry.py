@@ -3,8 +3,9 @@
 A path spec is a built-in name, optionally followed by ``:key=value,key=value``
 (``circle:radius=10,clockwise=1``, ``sine:amplitude=100,w=100``), or a file
 (``.csv``, ``.geojson``, ``.json``), optionally followed by options
-(``track.csv:closed=1,smoothing=0.5``). The same spec works everywhere a path
-is named: the API, the environments, the benchmark and the CLI.
+(``track.csv:closed=1,smoothing=0.5``). Built-in names win over files of the same
+name. Every layer that takes a path (the simulator, environments, benchmark and
+CLI) resolves it here, so the same spec works everywhere.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from paths.fitting import spline_through
 from paths.graph import GraphSpline
 from paths.path import Path
 from paths.polynomial import line
-from paths.validation import PathError
+from paths.validation import PathError, check_path
 
 FILE_SUFFIXES = (".csv", ".geojson", ".json")
 
@@ -177,7 +178,7 @@ def get_path(spec: str | Path, **options: float) -> Path:
         return spec
     base, option_text = _split_spec(spec.strip())
     given = {**parse_options(option_text, owner=base), **options}
-    if base.lower().endswith(FILE_SUFFIXES) or FilePath(base).exists():
+    if base not in NAMED and (base.lower().endswith(FILE_SUFFIXES) or FilePath(base).exists()):
         return _from_file(base, given)
     if base not in NAMED:
         raise PathError(
@@ -209,6 +210,7 @@ def _from_file(file: str, options: Mapping[str, float]) -> Path:
     if options.get("knots"):
         kw["knots"] = int(options["knots"])
     path = spline_through(data.points, closed=data.closed, name=FilePath(file).name, **kw)
+    check_path(path)  # Assumption 1: no self-intersection
     if data.half_widths is not None:
         path.set_track_half_widths(data.points, data.half_widths)
     return path

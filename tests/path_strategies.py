@@ -1,9 +1,10 @@
 """Random paths and query points for the property tests."""
 
 import numpy as np
+from hypothesis import reject
 from hypothesis import strategies as st
 
-from paths import spline_through
+from paths import PathError, spline_through
 
 
 @st.composite
@@ -19,7 +20,10 @@ def closed_paths(draw):
     phases = [draw(st.floats(0.0, 6.28)) for _ in range(3)]
     t = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
     r = radius * (1 + sum(ak * np.cos((k + 2) * t + pk) for k, (ak, pk) in enumerate(zip(a, phases))))
-    return spline_through(np.c_[r * np.cos(t), r * np.sin(t)], closed=True)
+    try:
+        return spline_through(np.c_[r * np.cos(t), r * np.sin(t)], closed=True)
+    except PathError:  # a waist pinched into a cusp: not a path to test projection on
+        reject()
 
 
 @st.composite

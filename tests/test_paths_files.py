@@ -140,3 +140,23 @@ def test_arbitrary_waypoints_give_a_path_or_a_path_error(points):
         assert "path" in str(error) or "spline" in str(error)
         return
     assert np.isfinite(path.length) and path.length > 0
+
+
+def test_csv_columns_by_header_name_and_semicolons(tmp_path):
+    pts = loop_points()
+    s = np.arange(len(pts)) * 10.0
+    lines = ["# s_m; x_m; y_m; psi_rad; w_tr_right_m; w_tr_left_m"]
+    lines += [f"{si};{x};{y};0.0;3.0;4.0" for si, (x, y) in zip(s, pts)]
+    file = tmp_path / "raceline.csv"
+    file.write_text("\n".join(lines))
+    path = get_path(str(file))
+    assert path.project(pts[5]).distance == pytest.approx(0.0, abs=0.05)
+    assert path.half_width(np.array(0.0))[0] == pytest.approx(3.0)
+
+
+def test_self_intersecting_file_is_rejected(tmp_path):
+    t = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+    file = tmp_path / "eight.csv"
+    file.write_text("\n".join(f"{100 * np.sin(a)},{50 * np.sin(2 * a)}" for a in t))
+    with pytest.raises(PathError, match="crosses itself"):
+        get_path(f"{file}:closed=1")

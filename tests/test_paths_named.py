@@ -31,7 +31,7 @@ def test_indy_fits_are_closed_smooth_and_simple(name, length):
     assert np.allclose(d_start[:4], d_end[:4], atol=1e-6)
 
 
-@pytest.mark.parametrize("name", ["indy", "indy-fine", "ontario"])
+@pytest.mark.parametrize("name", ["indy", "indy-fine", "ontario", "indy-graph", "ontario-coarse"])
 def test_c3_at_every_knot(name):
     path = get_path(name)
     inner = path.breaks[1:-1] if not path.closed else path.breaks[:-1]

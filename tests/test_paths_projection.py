@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from path_strategies import closed_paths, open_paths, query_points
 from scipy.optimize import minimize_scalar
 
-from paths import Circle, Sine, get_path
+from paths import Circle, Sine, get_path, spline_through
 
 
 def brute_force_distance(path, y: np.ndarray) -> float:
@@ -51,7 +51,57 @@ def test_project_matches_brute_force_on_random_open_paths(data):
     path = data.draw(open_paths())
     y = data.draw(query_points(path))
     p = path.project(y)
-    assert abs(np.hypot(*(np.array(p.point) - y)) - brute_force_distance(path, y)) < 1e-9
+    reference = brute_force_distance(path, y)
+    assert abs(np.hypot(*(np.array(p.point) - y)) - reference) < 1e-9
+    assert abs(abs(p.distance) - reference) < 1e-9  # also at the ends
+
+
+@SETTINGS
+@given(st.data())
+def test_warm_start_from_any_hint_equals_cold_start(data):
+    """A hint is only a starting point: a stale or far one must not change the answer."""
+    path = data.draw(closed_paths())
+    y = data.draw(query_points(path))
+    hint_s = data.draw(st.floats(0.0, path.length * 0.999))
+    hint = path.project(path.position(np.array(hint_s)))
+    warm, cold = path.project(y, hint=hint), path.project(y)
+    assert abs(warm.distance - cold.distance) < 1e-9
+
+
+def test_hint_from_another_path_is_ignored():
+    circle, track = Circle(10.0), get_path("indy-fine")
+    hint = track.project(track.position(np.array(100.0)))
+    assert circle.project(np.array([3.0, 4.0]), hint=hint).distance == pytest.approx(5.0)
+
+
+def pinched_loop() -> np.ndarray:
+    """A 400 m x 100 m loop whose top dips to 10 m above its bottom at x = 200 (a narrow
+    waist), with every radius of curvature at least 8.9 m."""
+    bottom = np.c_[np.linspace(0, 400, 81)[:-1], np.zeros(80)]
+    right = np.c_[
+        400 + 50 * np.cos(np.linspace(-np.pi / 2, np.pi / 2, 31)),
+        50 + 50 * np.sin(np.linspace(-np.pi / 2, np.pi / 2, 31)),
+    ][:-1]
+    x = np.linspace(400, 0, 161)[:-1]
+    top = np.c_[x, 100 - 90 * np.exp(-(((x - 200) / 40) ** 2))]
+    left = np.c_[
+        50 * np.cos(np.linspace(np.pi / 2, 1.5 * np.pi, 31)), 50 + 50 * np.sin(np.linspace(np.pi / 2, 1.5 * np.pi, 31))
+    ][:-1]
+    return np.vstack([bottom, right, top, left])
+
+
+def test_tube_radius_sees_a_narrow_waist():
+    loop = spline_through(pinched_loop(), closed=True)
+    waist = 10.0
+    assert 1.0 / loop.max_curvature > 0.5 * waist + 3.0  # curvature alone would allow a tube of 8.9 m
+    assert 0.5 * waist - 2 * loop._samples.max_spacing <= loop.tube_radius <= 0.5 * waist + 1e-6
+    # Half-way across the waist the distance has a kink: no valid implicit function there.
+    assert not loop.implicit(np.array([200.0, 5.0])).valid
+    assert loop.implicit(np.array([200.0, 2.0])).valid
+    # Warm starts near the waist still agree with the cold search.
+    hint = loop.project(np.array([200.0, 1.0]))
+    for y in np.c_[np.full(9, 200.0), np.linspace(0.5, 9.5, 9)]:
+        assert loop.project(y, hint=hint).distance == pytest.approx(loop.project(y).distance, abs=1e-9)
 
 
 def test_sign_convention_left_positive():

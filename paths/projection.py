@@ -1,0 +1,260 @@
+"""Closest-point projection onto a :class:`paths.path.Path`.
+
+Warm start (a vehicle's previous foot point): Newton's method on the squared
+distance, moving between neighbouring segments, O(1) per query; accepted only
+when it converged inside the tube, where the foot point is unique. Cold start:
+a KD-tree over samples spaced by curvature gives every branch of the path near
+the query; each local minimum of the sampled distance is refined in a shrinking
+bracket, and the best wins.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+if TYPE_CHECKING:
+    from paths.path import Path
+
+#: Newton stops when its step moves the foot point less than this (m); the distance is
+#: stationary at the foot, so it is then exact to rounding.
+STEP_TOLERANCE_M = 1e-10
+
+
+class Projection(NamedTuple):
+    """Closest point of a path to a query point.
+
+    Attributes:
+      u: the path's own parameter there.
+      segment: index of the segment holding ``u``.
+      distance: signed distance, m: left of the direction of travel positive. At an
+        open path's end it is the distance to the end point, with the sign of the side.
+      point: (2,) closest point, m.
+      at_end: the closest point is an end of an open path (not a perpendicular foot).
+      path: the path projected on.
+    """
+
+    u: float
+    segment: int
+    distance: float
+    point: tuple[float, float]
+    at_end: bool
+    path: Path
+
+    @property
+    def s(self) -> float:
+        """Arc length of the closest point, m: in [0, length) on a closed path, [0, length] on an open one."""
+        return self.path.s_at(self.u, self.segment)
+
+    def __repr__(self) -> str:
+        return (
+            f"Projection(u={self.u!r}, segment={self.segment}, distance={self.distance!r}, "
+            f"point={self.point!r}, at_end={self.at_end})"
+        )
+
+
+def signed_distance(y1: float, y2: float, x: float, y: float, dx: float, dy: float, at_end: bool) -> float:
+    """(y - r) . N for the foot point r with tangent (dx, dy); at an end, |y - r| with that sign."""
+    ex, ey = y1 - x, y2 - y
+    side = ey * dx - ex * dy
+    if at_end:
+        return math.copysign(math.hypot(ex, ey), side if side else 1.0)
+    return side / math.hypot(dx, dy)
+
+
+def newton(path: Path, y1: float, y2: float, u: float, seg: int) -> tuple[Projection, bool]:
+    """Newton's method on |r(u) - y|^2 from ``u``; returns the result and whether it converged."""
+    breaks = path._breaks_list
+    last = len(breaks) - 2
+    at_end = False
+    converged = False
+    for _ in range(50):
+        x, yy, dx, dy, ddx, ddy = path._eval2(u, seg)
+        ex, ey = x - y1, yy - y2
+        g = ex * dx + ey * dy
+        speed2 = dx * dx + dy * dy
+        gp = speed2 + ex * ddx + ey * ddy
+        # Newton where the squared distance is convex, a Gauss-Newton (descent) step elsewhere.
+        step = -g / gp if gp > 1e-12 * speed2 else -g / speed2
+        if abs(step) * math.sqrt(speed2) < STEP_TOLERANCE_M:
+            converged = True
+            break
+        if at_end and (step < 0.0) == (u <= breaks[0]):  # the step leaves the path: the end is the minimum
+            converged = True
+            break
+        width = breaks[seg + 1] - breaks[seg]
+        if abs(step) > width:
+            step = math.copysign(width, step)
+        u += step
+        at_end = False
+        while u < breaks[seg]:
+            if seg > 0:
+                seg -= 1
+            elif path.closed:
+                seg, u = last, u + path.period
+            else:
+                u, at_end = breaks[0], True
+        while u > breaks[seg + 1]:
+            if seg < last:
+                seg += 1
+            elif path.closed:
+                seg, u = 0, u - path.period
+            else:
+                u, at_end = breaks[-1], True
+    distance = signed_distance(y1, y2, x, yy, dx, dy, at_end)
+    return Projection(u, seg, distance, (x, yy), at_end, path), converged
+
+
+def project(path: Path, y1: float, y2: float, hint: Projection | None) -> Projection:
+    """Warm start from ``hint`` if it converges inside the tube; otherwise the cold search."""
+    if hint is not None and hint.path is path:
+        p, converged = newton(path, y1, y2, hint.u, hint.segment)
+        if converged and not p.at_end and abs(p.distance) < path.tube_radius:
+            return p
+    return cold_project(path, y1, y2)
+
+
+def cold_project(path: Path, y1: float, y2: float) -> Projection:
+    """Globally correct projection without a hint (KD-tree candidates, bracketed refinement)."""
+    samples = path._samples
+    sample_u, xy, tree = samples.u, samples.xy, samples.tree
+    nearest, _ = tree.query((y1, y2))
+    candidates = np.sort(tree.query_ball_point((y1, y2), nearest + samples.max_spacing + 1e-9))
+    runs = np.split(candidates, np.flatnonzero(np.diff(candidates) > 1) + 1)  # branches near y
+    starts = []
+    for run in runs:
+        d2 = (xy[run, 0] - y1) ** 2 + (xy[run, 1] - y2) ** 2
+        # Every local minimum of the sampled distance: near the evolute the distance is
+        # flat and the best sample need not be next to the best minimum.
+        inner = np.ones(len(run), dtype=bool)
+        inner[1:] &= d2[1:] <= d2[:-1]
+        inner[:-1] &= d2[:-1] <= d2[1:]
+        starts.extend(run[inner].tolist())
+    last = len(sample_u) - 1
+    best = None
+    for i in starts:
+        # A sample no farther than its neighbours: a local minimum lies between them.
+        if path.closed:
+            lo = sample_u[i - 1] - (path.period if i == 0 else 0.0)
+            hi = sample_u[i + 1] if i < last else sample_u[0] + path.period
+        else:
+            lo, hi = sample_u[max(i - 1, 0)], sample_u[min(i + 1, last)]
+        u, dist2 = bracketed_minimum(path, y1, y2, float(lo), float(hi), float(sample_u[i]))
+        if best is None or dist2 < best[1]:
+            best = (u, dist2)
+    u = float(path._wrap_u(np.array(best[0])))
+    at_end = False
+    if not path.closed:
+        # Within rounding of an end, the end it is (and the distance is |y - end|).
+        tolerance = 1e-12 * path.period
+        for end in (path.breaks[0], path.breaks[-1]):
+            if abs(u - end) <= tolerance:
+                u, at_end = float(end), True
+    seg = int(path._segment_of(np.array(u)))
+    x, yy, dx, dy, _, _ = path._eval2(u, seg)
+    return Projection(u, seg, signed_distance(y1, y2, x, yy, dx, dy, at_end), (x, yy), at_end, path)
+
+
+def bracketed_minimum(path: Path, y1: float, y2: float, lo: float, hi: float, u: float) -> tuple[float, float]:
+    """Minimum of |r(u) - y|^2 on [lo, hi] around the sample ``u``: Newton on its derivative
+    inside a shrinking bracket (bisection where Newton would leave it), robust where the
+    distance is flat near the evolute. Returns (u, squared distance)."""
+
+    def distance_slope(v: float) -> tuple[float, float, float]:
+        """d/du and d2/du2 of |r - y|^2 / 2, and |r - y|^2, at v."""
+        x, yy, dx, dy, ddx, ddy = path._eval2_at(v)
+        ex, ey = x - y1, yy - y2
+        return ex * dx + ey * dy, dx * dx + dy * dy + ex * ddx + ey * ddy, ex * ex + ey * ey
+
+    def derivative_free(lo: float, hi: float) -> tuple[float, float]:
+        r = minimize_scalar(
+            lambda v: distance_slope(v)[2], bounds=(lo, hi), method="bounded", options={"xatol": 1e-14 * (1.0 + abs(u))}
+        )
+        ends = [(lo, distance_slope(lo)[2]), (hi, distance_slope(hi)[2]), (float(r.x), float(r.fun))]
+        return min(ends, key=lambda item: item[1])
+
+    # Near the evolute (the squared distance barely convex) or at an open end, minima
+    # closer together than the samples are possible: zoom in on a finer grid first.
+    for _ in range(3):
+        g_u, gp_u, d_u = distance_slope(u)
+        _, _, dx, dy, *_ = path._eval2_at(u)
+        if gp_u > 0.1 * (dx * dx + dy * dy) and lo < u < hi:
+            break
+        grid = np.linspace(lo, hi, 65)
+        values = [distance_slope(float(v))[2] for v in grid]
+        j = int(np.argmin(values))
+        lo, u, hi = float(grid[max(j - 1, 0)]), float(grid[j]), float(grid[min(j + 1, 64)])
+    if abs(g_u) <= 1e-12 * math.hypot(dx, dy) * (1.0 + math.sqrt(d_u)):
+        # A round-off-level slope (y on the normal here, e.g. beyond the centre of
+        # curvature): which side falls is unknown, so search both.
+        return derivative_free(lo, hi)
+    lo, hi = (u, hi) if g_u < 0.0 else (lo, u)  # the distance falls from u towards that side
+    g_lo = distance_slope(lo)[0]
+    g_hi = distance_slope(hi)[0]
+    if g_lo > 0.0 or g_hi < 0.0:  # no sign change to bracket
+        return derivative_free(lo, hi)
+    for _ in range(200):
+        g, gp, _ = distance_slope(u)
+        if g < 0.0:
+            lo = u
+        else:
+            hi = u
+        candidate = u - g / gp if gp > 0.0 else 0.5 * (lo + hi)
+        if not lo < candidate < hi:
+            candidate = 0.5 * (lo + hi)
+        done = abs(candidate - u) <= 1e-15 * (1.0 + abs(u)) or hi - lo <= 1e-15 * (1.0 + abs(u))
+        u = candidate
+        if done:
+            break
+    return u, distance_slope(u)[2]
+
+
+def project_many(
+    path: Path, y: np.ndarray, hint_u: np.ndarray | None, iterations: int, hint_segment: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Batched warm-started projection; queries that did not converge inside the tube are re-solved."""
+    y = np.asarray(y, dtype=float)
+    if hint_u is None:
+        results = [cold_project(path, p[0], p[1]) for p in y]
+        return (
+            np.array([r.u for r in results]),
+            np.array([r.segment for r in results]),
+            np.array([r.distance for r in results]),
+        )
+    u = np.array(hint_u, dtype=float)
+    seg = path._segment_of(u) if hint_segment is None else np.array(hint_segment, dtype=int)
+    distance = np.zeros(len(u))
+    active = np.arange(len(u))
+    # The fixed iterations for everyone, then up to four more for those not yet converged.
+    for iteration in range(iterations + 4):
+        ua, ya = u[active], y[active]
+        sa = path._segment_near(ua, seg[active])
+        r, r1, r2 = path._eval2_many(ua, sa)
+        ex, ey = r[:, 0] - ya[:, 0], r[:, 1] - ya[:, 1]
+        dx, dy = r1[:, 0], r1[:, 1]
+        speed2 = dx * dx + dy * dy
+        g = ex * dx + ey * dy
+        gp = speed2 + ex * r2[:, 0] + ey * r2[:, 1]
+        # The distance at this evaluation: the step below changes it only to second order.
+        distance[active] = (ex * dy - ey * dx) / np.sqrt(speed2)
+        step = -g / np.where(gp > 1e-12 * speed2, gp, speed2)
+        u[active] = path._wrap_u(ua + step)
+        seg[active] = sa
+        if iteration >= iterations - 1:
+            # A last step under 1e-5 m leaves under ~1e-10 m error in the distance.
+            active = active[np.abs(step) * np.sqrt(speed2) > 1e-5]
+            if len(active) == 0:
+                break
+    seg = path._segment_near(u, seg)
+    redo = np.zeros(len(u), dtype=bool)
+    redo[active] = True
+    redo |= np.abs(distance) >= path.tube_radius
+    if not path.closed:
+        redo |= (u <= path.breaks[0]) | (u >= path.breaks[-1])
+    for i in np.flatnonzero(redo):
+        p = cold_project(path, y[i, 0], y[i, 1])
+        u[i], seg[i], distance[i] = p.u, p.segment, p.distance
+    return u, seg, distance
