@@ -47,9 +47,9 @@ def main() -> None:
         "",
         f"Yardstick: one `mj_step` of the car model = {step_s * 1e6:.2f} us.",
         "",
-        "| waypoints | segments | warm scalar (us) | warm / mj_step | cold scalar (us) "
-        "| batched warm, 1000 vehicles (us/query) |",
-        "|---|---|---|---|---|---|",
+        "| waypoints | segments | warm scalar (us) | warm / mj_step | warm + arc length s (us) "
+        "| warm signed-distance jet to 3rd order (us) | cold scalar (us) | batched warm, 1000 vehicles (us/query) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     warm_costs = []
     for n in (40, 1_000, 100_000):
@@ -63,6 +63,19 @@ def main() -> None:
                 hint = path.project(y, hint=hint)
             return len(stream)
 
+        def warm_s(path=path, stream=stream) -> int:
+            hint = path.project(stream[0])
+            for y in stream:
+                hint = path.project(y, hint=hint)
+                hint.s  # noqa: B018 (the cost of reading it)
+            return len(stream)
+
+        def warm_jet(path=path, stream=stream) -> int:
+            hint = path.project(stream[0])
+            for y in stream:
+                hint = path.jet(y, hint=hint)[3]
+            return len(stream)
+
         cold_points = stream[::100]
 
         def cold(path=path, points=cold_points) -> int:
@@ -71,23 +84,25 @@ def main() -> None:
             return len(points)
 
         vehicles = query_stream(path, 1000, step=path.length / 1000)
-        hint_u, _, _ = path.project_many(vehicles)
+        hint_u, hint_seg, _ = path.project_many(vehicles)
         moved = vehicles + 0.025
 
-        def batched(path=path, y=moved, hint_u=hint_u) -> int:
+        def batched(path=path, y=moved, hint_u=hint_u, hint_seg=hint_seg) -> int:
             for _ in range(20):
-                path.project_many(y, hint_u=hint_u)
+                path.project_many(y, hint_u=hint_u, hint_segment=hint_seg)
             return 20 * len(y)
 
-        warm_s, cold_s, batch_s = per_call(warm), per_call(cold, repeats=3), per_call(batched)
-        warm_costs.append(warm_s)
+        warm_t, s_t, jet_t = per_call(warm), per_call(warm_s), per_call(warm_jet)
+        cold_t, batch_t = per_call(cold, repeats=3), per_call(batched)
+        warm_costs.append(warm_t)
         rows.append(
-            f"| {n:,} | {len(path.breaks) - 1:,} | {warm_s * 1e6:.2f} | {warm_s / step_s:.2f} | "
-            f"{cold_s * 1e6:.1f} | {batch_s * 1e6:.3f} |"
+            f"| {n:,} | {len(path.breaks) - 1:,} | {warm_t * 1e6:.2f} | {warm_t / step_s:.2f} | "
+            f"{s_t * 1e6:.2f} | {jet_t * 1e6:.2f} | {cold_t * 1e6:.1f} | {batch_t * 1e6:.3f} |"
         )
     rows += [
         "",
-        f"Warm-started cost, 100,000 over 40 waypoints: {warm_costs[-1] / warm_costs[0]:.2f}x (goal: within 1.5x).",
+        f"Warm-started cost, largest over smallest across the three sizes: "
+        f"{max(warm_costs) / min(warm_costs):.2f}x (goal: within 1.5x).",
         "",
         "Produced by `python benchmarks/projection.py`.",
     ]

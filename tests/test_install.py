@@ -1,9 +1,9 @@
 """A non-editable install (a built wheel) ships the MJCF files and finds them."""
 
 import os
+import shutil
 import subprocess
 import sys
-import venv
 from pathlib import Path
 
 import pytest
@@ -15,7 +15,7 @@ import pathlib, sys
 import models
 from models import VEHICLES, VehiclePhysics, get_vehicle
 location = pathlib.Path(models.__file__).resolve()
-assert "site-packages" in location.parts, location
+assert "site" in location.parts, location
 for name in VEHICLES:
     VehiclePhysics.build(get_vehicle(name))
 import tflsim.cli, controllers, paths
@@ -25,11 +25,30 @@ print("ok", location)
 """
 
 
+def source_copy(destination: Path) -> Path:
+    """The files git tracks (or would track) copied to ``destination``: the wheel is built
+    from what a clone has, not from build leftovers in the working tree."""
+    listing = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.split()
+    for name in listing:
+        if (ROOT / name).is_file():
+            target = destination / name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, target)
+    return destination
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("wheel")
+    source = source_copy(tmp_path_factory.mktemp("source"))
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(out), str(source)],
         check=True,
         capture_output=True,
     )
@@ -51,28 +70,15 @@ def test_wheel_contains_models_and_packages(wheel):
 
 
 def test_installed_wheel_loads_every_model(wheel, tmp_path):
-    env_dir = tmp_path / "venv"
-    # System site-packages supply mujoco, sympy, ...; the wheel itself goes in the venv.
-    venv.EnvBuilder(system_site_packages=True, with_pip=False).create(env_dir)
-    python = env_dir / "bin" / "python"
+    target = tmp_path / "site"
+    # The wheel alone into its own directory; its dependencies come from this environment.
     subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "--python",
-            str(python),
-            "install",
-            "--no-deps",
-            "--ignore-installed",
-            "-q",
-            str(wheel),
-        ],
+        [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(wheel)],
         check=True,
         capture_output=True,
     )
     # Run from an empty directory so the source tree cannot be imported by accident.
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    result = subprocess.run([str(python), "-c", CHECK], cwd=tmp_path, env=env, capture_output=True, text=True)
+    env = {**{k: v for k, v in os.environ.items() if k != "PYTHONPATH"}, "PYTHONPATH": str(target)}
+    result = subprocess.run([sys.executable, "-c", CHECK], cwd=tmp_path, env=env, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
-    assert str(env_dir) in result.stdout
+    assert str(target) in result.stdout
