@@ -1,4 +1,27 @@
-"""Path-following controllers: TFL derived with sympy, feasibility checks, baselines.
+"""Path-following controllers: TFL derived with sympy from the vehicles' symbolic twins.
 
-Empty until the controllers issue lands; nothing here is presented as working.
+>>> from models import get_vehicle
+>>> from paths import get_path
+>>> from controllers import make_controller
+>>> tfl = make_controller("tfl", get_vehicle("car"), get_path("indy"))   # thesis gains [6, 7, 8]
+>>> out = tfl.control(x)            # out.u (saturated input), out.xi, out.singular, out.saturated
+
+Baselines and the Chapter 3 feasibility analysis are not built yet.
 """
+
+from controllers.base import ControlOutput, Controller
+from controllers.gains import GainError, check_hurwitz, gains_from_poles
+from controllers.registry import CONTROLLERS, UnknownControllerError, make_controller
+from controllers.tfl import TFLController
+
+__all__ = [
+    "CONTROLLERS",
+    "ControlOutput",
+    "Controller",
+    "GainError",
+    "TFLController",
+    "UnknownControllerError",
+    "check_hurwitz",
+    "gains_from_poles",
+    "make_controller",
+]

@@ -1,0 +1,75 @@
+"""The one controller interface, used by the simulator, the environments and the benchmark.
+
+A controller is built from ``(vehicle, path, options)``, is ``reset()`` at the start
+of a run, and maps the vehicle state (and time, for trajectory tracking) to the
+input ``u`` with :meth:`Controller.control`, which never returns NaN or inf:
+the input is saturated to the actuator limit and singular events are flagged.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from models import Vehicle
+from paths import Path
+
+
+class ControlOutput(NamedTuple):
+    """One control decision.
+
+    Attributes:
+      u: the input to apply, within the vehicle's limit (its unit: ``vehicle.spec.input``).
+      u_raw: what the law asked for before saturation (may be +-inf when singular).
+      saturated: ``u`` was clipped to the limit.
+      singular: the law was undefined here (input coefficient ~ 0, outside the path's
+        tube, past an open path's end, or the state outside its valid set).
+      xi: transverse coordinates ``(alpha, L_f alpha, ...)`` where the law has them, else ().
+    """
+
+    u: float
+    u_raw: float
+    saturated: bool
+    singular: bool
+    xi: tuple[float, ...] = ()
+
+
+class Controller:
+    """Base of path-following controllers. Subclasses implement :meth:`_law`.
+
+    Args:
+      vehicle: the parametrised vehicle.
+      path: the path to follow.
+    """
+
+    #: Registry name; set by each subclass.
+    name: str = ""
+    #: Whether the law is a TFL solution (False for baselines and approximations).
+    is_tfl: bool = False
+
+    def __init__(self, vehicle: Vehicle, path: Path) -> None:
+        self.vehicle = vehicle
+        self.path = path
+        self.limit = vehicle.input_limit
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the state of the previous run (projection hints, integrators)."""
+
+    def _law(self, x: np.ndarray, t: float) -> tuple[float, bool, tuple[float, ...]]:
+        """Raw input, singular flag, transverse coordinates."""
+        raise NotImplementedError
+
+    def control(self, x: np.ndarray, t: float = 0.0) -> ControlOutput:
+        """The input for state ``x`` (n,) at time ``t`` (s)."""
+        raw, singular, xi = self._law(x, t)
+        return self.saturate(raw, singular, xi)
+
+    def saturate(self, raw: float, singular: bool, xi: tuple[float, ...] = ()) -> ControlOutput:
+        """Clip ``raw`` to the actuator limit; NaN becomes 0 and is flagged singular."""
+        if math.isnan(raw):
+            return ControlOutput(0.0, raw, True, True, xi)
+        u = min(max(raw, -self.limit), self.limit)
+        return ControlOutput(u, raw, u != raw, singular, xi)

@@ -1,0 +1,34 @@
+"""Controllers by name. Adding one: its module, and one entry in ``CONTROLLERS``."""
+
+from __future__ import annotations
+
+import difflib
+import inspect
+
+from controllers.base import Controller
+from controllers.tfl import TFLController
+from models import Vehicle
+from paths import Path
+
+CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (TFLController,)}
+
+
+class UnknownControllerError(ValueError):
+    """No controller of that name is registered."""
+
+
+def make_controller(name: str, vehicle: Vehicle, path: Path, **options) -> Controller:
+    """Controller ``name`` for ``vehicle`` on ``path``; ``options`` are the controller's keyword arguments."""
+    try:
+        cls = CONTROLLERS[name]
+    except KeyError:
+        close = difflib.get_close_matches(name, list(CONTROLLERS), n=3, cutoff=0.5)
+        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+        raise UnknownControllerError(f"unknown controller {name!r}{hint} (known: {', '.join(CONTROLLERS)})") from None
+    accepted = [p.name for p in inspect.signature(cls.__init__).parameters.values() if p.kind is p.KEYWORD_ONLY]
+    for key in options:
+        if key not in accepted:
+            close = difflib.get_close_matches(key, accepted, n=3, cutoff=0.5)
+            hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+            raise ValueError(f"controller {name!r} has no option {key!r}{hint} (its options: {', '.join(accepted)})")
+    return cls(vehicle, path, **options)

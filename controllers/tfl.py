@@ -1,0 +1,91 @@
+"""The TFL path-following controller: the sympy-derived law evaluated with the path's implicit function."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import sympy as sp
+
+from controllers.base import Controller
+from controllers.gains import check_hurwitz, gains_from_poles
+from controllers.synthesis import abstract_law
+from models import Vehicle
+from paths import Path
+
+
+def thesis_gains(relative_degree: int) -> tuple[float, ...]:
+    """The thesis's gains: k1 = k2 = 1 for r = 2 (Fig. 4.2), [6, 7, 8] for r = 3 (Section 4.2.2);
+    otherwise all roots at -1."""
+    return {2: (1.0, 1.0), 3: (6.0, 7.0, 8.0)}.get(relative_degree) or gains_from_poles([-1.0] * relative_degree)
+
+
+class TFLController(Controller):
+    """u = (-L_f^r alpha - k_1 alpha - ... - k_r L_f^(r-1) alpha) / (L_g L_f^(r-1) alpha).
+
+    Args:
+      vehicle, path: what to control and what to follow.
+      gains: ``(k_1, ..., k_r)``; default: the thesis's (``[1, 1]`` for r = 2,
+        ``[6, 7, 8]`` for r = 3). Mutually exclusive with ``poles``.
+      poles: desired closed-loop roots of the transverse dynamics.
+      implicit: which implicit function of the path: ``"distance"`` (every path),
+        ``"graph"`` (graph splines and the sinusoid: the thesis's per-segment
+        ``alpha_i``, switched at the knots), ``"polynomial"`` (circle: ``|y|^2 - R^2``).
+      relative_degree: impose ``r`` (drops nonzero lower ``L_g L_f^k alpha``: the
+        1-trailer's approximate law of Remark 4.4.2, which is not a TFL solution).
+      singular_tolerance: ``|L_g L_f^(r-1) alpha|`` below this counts as singular.
+    """
+
+    name = "tfl"
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        path: Path,
+        *,
+        gains: Sequence[float] | None = None,
+        poles: Sequence[complex] | None = None,
+        implicit: str = "distance",
+        relative_degree: int | None = None,
+        singular_tolerance: float = 1e-9,
+    ) -> None:
+        if implicit not in path.implicit_kinds:
+            raise ValueError(f"path {path.name!r} offers implicit functions {path.implicit_kinds}, not {implicit!r}")
+        self.law, self._compiled = abstract_law(vehicle.spec, relative_degree)
+        r = self.law.relative_degree
+        if gains is not None and poles is not None:
+            raise ValueError("give gains or poles, not both")
+        if poles is not None:
+            gains = gains_from_poles(poles)
+        self.gains = check_hurwitz(thesis_gains(r) if gains is None else gains, relative_degree=r)
+        self.implicit_kind = implicit
+        self.singular_tolerance = singular_tolerance
+        self.is_tfl = not self.law.approximate
+        self._params = list(vehicle.params.values())
+        sym = vehicle.symbolic()
+        self._output = sp.lambdify([list(sym.x), list(sym.params.values())], list(sym.h), modules="math")
+        self._lower, self._upper = vehicle.state_bounds()
+        self._jet_length = len(self.law.args[2])
+        super().__init__(vehicle, path)
+
+    def reset(self) -> None:
+        self._hint = None
+
+    def transverse(self, x: np.ndarray) -> tuple[tuple[float, ...], float, float, bool]:
+        """``(xi, L_f^r alpha, L_g L_f^(r-1) alpha, valid)`` at state ``x``."""
+        y = self._output(list(x), self._params)
+        jet, valid, _, projection = self.path.jet(y, kind=self.implicit_kind, hint=self._hint)
+        if projection is not None:
+            self._hint = projection
+        xi, drift, gain = self._compiled(list(x), self._params, jet[: self._jet_length])
+        return tuple(xi), drift, gain, valid
+
+    def _law(self, x: np.ndarray, t: float) -> tuple[float, bool, tuple[float, ...]]:
+        xi, drift, gain, valid = self.transverse(x)
+        numerator = -drift - sum(k * e for k, e in zip(self.gains, xi))
+        singular = (not valid) or abs(gain) < self.singular_tolerance
+        singular |= bool(np.any(x < self._lower) or np.any(x > self._upper))
+        # A vanishing input coefficient asks for an infinite input, saturated by the caller.
+        raw = numerator / gain if gain else (math.copysign(math.inf, numerator) if numerator else 0.0)
+        return raw, singular, xi
