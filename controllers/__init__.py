@@ -9,7 +9,7 @@
 Baselines and the Chapter 3 feasibility analysis are not built yet.
 """
 
-from controllers.base import ControlOutput, Controller
+from controllers.base import Controller, ControlOutput
 from controllers.gains import GainError, check_hurwitz, gains_from_poles
 from controllers.registry import CONTROLLERS, UnknownControllerError, make_controller
 from controllers.tfl import TFLController

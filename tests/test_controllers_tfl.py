@@ -80,7 +80,7 @@ def test_started_on_gamma_star_the_vehicle_stays_on_the_path(name):
     controller = TFLController(vehicle, circle)
     speed = abs(vehicle.v) * (math.sqrt(2) if name == "hovercraft" else 1.0)
     lap = 2 * math.pi * radius / speed
-    t, x = closed_loop(vehicle, controller, on_circle_state(name, vehicle, radius), lap)
+    _, x = closed_loop(vehicle, controller, on_circle_state(name, vehicle, radius), lap)
     outputs = np.array([vehicle.output(state) for state in x])
     error = np.abs(np.hypot(outputs[:, 0], outputs[:, 1]) - radius)
     assert error.max() < 1e-8
@@ -175,7 +175,7 @@ def test_graph_spline_switches_segments_bumplessly():
     d = path.derivatives(np.array(0.0))
     heading = math.atan2(d[1, 1], d[1, 0])
     x0 = np.array([*d[0], heading, math.atan(car.params["l"] * float(path.curvature(np.array(0.0))))])
-    t, x = closed_loop(car, controller, x0, 0.8 * path.length / 20.0, rtol=1e-10, samples=800)
+    _, x = closed_loop(car, controller, x0, 0.8 * path.length / 20.0, rtol=1e-10, samples=800)
     segments = {path.implicit(car.output(state), kind="graph").segment for state in x}
     assert len(segments) > 5  # it crossed several knots
     alpha = np.array([controller.transverse(state)[0][0] for state in x])
@@ -183,8 +183,9 @@ def test_graph_spline_switches_segments_bumplessly():
     # At each knot the law of the left and the right interval agree (the spline is C^3).
     for knot in path.knots[1:-1]:
         state = np.array([knot, float(np.interp(knot, x[:, 0], x[:, 1])) + 0.5, heading, 0.05])
-        left = controller.control(state - [1e-9, 0, 0, 0]).u_raw
-        right = controller.control(state + [1e-9, 0, 0, 0]).u_raw
+        shift = np.array([1e-9, 0.0, 0.0, 0.0])
+        left = controller.control(state - shift).u_raw
+        right = controller.control(state + shift).u_raw
         assert left == pytest.approx(right, rel=1e-5, abs=1e-6)
 
 
