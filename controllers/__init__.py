@@ -6,7 +6,7 @@
 >>> tfl = make_controller("tfl", get_vehicle("car"), get_path("indy"))   # thesis gains [6, 7, 8]
 >>> out = tfl.control(x)            # out.u (saturated input), out.xi, out.singular, out.saturated
 
-Baselines and the Chapter 3 feasibility analysis are not built yet.
+The Chapter 3 analysis: :func:`controllers.analysis.analyze`. Baselines are not built yet.
 """
 
 from controllers.base import Controller, ControlOutput
