@@ -6,7 +6,8 @@
 >>> tfl = make_controller("tfl", get_vehicle("car"), get_path("indy"))   # thesis gains [6, 7, 8]
 >>> out = tfl.control(x)            # out.u (saturated input), out.xi, out.singular, out.saturated
 
-The Chapter 3 analysis: :func:`controllers.analysis.analyze`. Baselines are not built yet.
+Registered: ``tfl``, ``pure-pursuit``, ``stanley`` (car), ``lqr``, ``tracking``.
+The Chapter 3 analysis: :func:`controllers.analysis.analyze`.
 """
 
 from controllers.base import Controller, ControlOutput

@@ -6,11 +6,17 @@ import difflib
 import inspect
 
 from controllers.base import Controller
+from controllers.lqr import LQR
+from controllers.pure_pursuit import PurePursuit
+from controllers.stanley import Stanley
 from controllers.tfl import TFLController
+from controllers.tracking import TrajectoryTracking
 from models import Vehicle
 from paths import Path
 
-CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (TFLController,)}
+CONTROLLERS: dict[str, type[Controller]] = {
+    cls.name: cls for cls in (TFLController, PurePursuit, Stanley, LQR, TrajectoryTracking)
+}
 
 
 class UnknownControllerError(ValueError):
