@@ -12,7 +12,7 @@ The Chapter 3 analysis: :func:`controllers.analysis.analyze`.
 
 from controllers.base import Controller, ControlOutput
 from controllers.gains import GainError, check_hurwitz, gains_from_poles
-from controllers.registry import CONTROLLERS, UnknownControllerError, make_controller
+from controllers.registry import CONTROLLERS, UnknownControllerError, make_controller, register_controller
 from controllers.tfl import TFLController
 
 __all__ = [
@@ -25,4 +25,5 @@ __all__ = [
     "check_hurwitz",
     "gains_from_poles",
     "make_controller",
+    "register_controller",
 ]

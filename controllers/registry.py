@@ -19,6 +19,15 @@ CONTROLLERS: dict[str, type[Controller]] = {
 }
 
 
+def register_controller(cls: type[Controller]) -> type[Controller]:
+    """Add a user-defined controller class (a :class:`Controller` subclass with a ``name``);
+    usable as a decorator."""
+    if not (isinstance(cls, type) and issubclass(cls, Controller) and cls.name):
+        raise TypeError("register a Controller subclass that sets a class attribute 'name'")
+    CONTROLLERS[cls.name] = cls
+    return cls
+
+
 class UnknownControllerError(ValueError):
     """No controller of that name is registered."""
 

@@ -34,6 +34,11 @@ def apply_geometry(mjspec, params: Mapping[str, float]) -> None:
     mjspec.joint("steer").range = [-params["max_steer"], params["max_steer"]]
 
 
+def on_path(params: Mapping[str, float], point: tuple[float, float], heading: float, curvature: float):
+    """Gamma*: heading along the path, steering arctan(l kappa) (Section 4.2.1)."""
+    return (point[0], point[1], heading, math.atan(params["l"] * curvature))
+
+
 CAR = VehicleSpec(
     name="car",
     title="rear-wheel-drive car",
@@ -72,5 +77,7 @@ CAR = VehicleSpec(
     output_site="rear_axle",
     apply_geometry=apply_geometry,
     typical_manoeuvre=TypicalManoeuvre(amplitude=0.3, shapes_state=True),
+    on_path=on_path,
+    analysis_path="circle:radius=100",
     state_bounds={"x4": ("-max_steer", "max_steer")},
 )

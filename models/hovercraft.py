@@ -12,6 +12,7 @@ For other ``m33, d33`` it is the reduced (4.10): ``x4' = (u - d33 x4) / m33``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import sympy as sp
@@ -83,6 +84,11 @@ def apply_geometry(mjspec, params: Mapping[str, float]) -> None:
     mjspec.joint("root_yaw").damping = [params["d33"], 0.0, 0.0]
 
 
+def on_path(params: Mapping[str, float], point: tuple[float, float], heading: float, curvature: float):
+    """Gamma*: the velocity (at 45 deg to the hull) along the path, yaw rate = path speed x kappa (4.3.1)."""
+    return (point[0], point[1], heading - math.pi / 4, math.sqrt(2) * abs(params["v"]) * curvature)
+
+
 HOVERCRAFT = VehicleSpec(
     name="hovercraft",
     title="simplified hovercraft",
@@ -116,4 +122,6 @@ HOVERCRAFT = VehicleSpec(
     output_site="center",
     apply_geometry=apply_geometry,
     typical_manoeuvre=TypicalManoeuvre(amplitude=0.3, shapes_state=True),
+    on_path=on_path,
+    analysis_path="circle:radius=100",
 )

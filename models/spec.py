@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -119,6 +119,12 @@ class VehicleSpec:
       apply_geometry: resizes bodies, geoms and sites of an ``mujoco.MjSpec`` to
         the parameter values (e.g. the wheelbase).
       typical_manoeuvre: size of a typical turn, for open-loop experiments.
+      on_path: ``(params, point, tangent angle, curvature) -> state`` moving along a path
+        whose output point, direction and signed curvature there are given: a point of
+        Gamma* (exact where the output is the steered point; for the 1-trailer a first
+        guess that the zero-dynamics algorithm refines).
+      analysis_path: spec of the closed-form path the thesis analyses the vehicle on
+        (``tflsim analyze``'s default).
       state_bounds: state name -> (lower, upper) parameter names or numbers;
         outside them the model is invalid (the car's steering angle).
     """
@@ -139,6 +145,8 @@ class VehicleSpec:
     output_site: str
     apply_geometry: Callable[[Any, Mapping[str, float]], None]
     typical_manoeuvre: TypicalManoeuvre
+    on_path: Callable[[Mapping[str, float], tuple[float, float], float, float], tuple[float, ...]]
+    analysis_path: str
     state_bounds: Mapping[str, tuple[str, str]] = field(default_factory=dict)
 
     @property
@@ -217,6 +225,11 @@ class Vehicle:
     def symbolic(self) -> SymbolicModel:
         """The symbolic twin (parameters left as symbols)."""
         return self.spec.symbolic()
+
+    def state_on_path(self, point: Sequence[float], tangent_angle: float, curvature: float) -> np.ndarray:
+        """A state moving along a path at ``point`` (m) with direction ``tangent_angle`` (rad) and
+        signed ``curvature`` (1/m) there; see :attr:`VehicleSpec.on_path`."""
+        return np.array(self.spec.on_path(self.params, (float(point[0]), float(point[1])), tangent_angle, curvature))
 
     def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) bounds of the valid state set, shape (n,) each."""

@@ -14,6 +14,7 @@ there, and to no better than 1e-3 for L in [0, 5]); that is the default here.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import sympy as sp
@@ -36,6 +37,12 @@ def apply_geometry(mjspec, params: Mapping[str, float]) -> None:
     """Scale the drawing so that the trailer axle sits ``L`` behind the hitch."""
     drawn_length = -mjspec.site("trailer_axle").pos[0]
     scale_drawing(mjspec, params["L"] / drawn_length)
+
+
+def on_path(params: Mapping[str, float], point: tuple[float, float], heading: float, curvature: float):
+    """A first guess of Gamma*: the trailer axle at the point, both bodies along the path's direction."""
+    L = params["L"]
+    return (point[0] + L * math.cos(heading), point[1] + L * math.sin(heading), heading, heading)
 
 
 TRAILER = VehicleSpec(
@@ -68,4 +75,6 @@ TRAILER = VehicleSpec(
     output_site="trailer_axle",
     apply_geometry=apply_geometry,
     typical_manoeuvre=TypicalManoeuvre(amplitude=0.1, shapes_state=False),
+    on_path=on_path,
+    analysis_path="sine",
 )

@@ -6,6 +6,8 @@ State ``x = (x1, x2, x3)``: axle position (m) and heading (rad); input ``u = x3'
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import sympy as sp
 
 from models.parameters import Parameter
@@ -23,6 +25,11 @@ def dynamics(x: sp.Matrix, p: dict[str, sp.Symbol]) -> tuple[sp.Matrix, sp.Matri
 
 def _no_geometry(spec: object, params: object) -> None:
     """The unicycle's drawing has no parameter-dependent size."""
+
+
+def on_path(params: Mapping[str, float], point: tuple[float, float], heading: float, curvature: float):
+    """Gamma*: at the point, heading along the path (Section 4.1.2)."""
+    return (point[0], point[1], heading)
 
 
 UNICYCLE = VehicleSpec(
@@ -52,4 +59,6 @@ UNICYCLE = VehicleSpec(
     output_site="axle",
     apply_geometry=_no_geometry,
     typical_manoeuvre=TypicalManoeuvre(amplitude=0.5, shapes_state=False),
+    on_path=on_path,
+    analysis_path="circle:radius=1",
 )

@@ -71,6 +71,10 @@ class Circle(Path):
         w2 = (self.direction / self.radius) ** 2
         return x, y, dx, dy, ddx, ddy, -w2 * dx, -w2 * dy
 
+    def symbolic_implicit(self, y1, y2):
+        """The thesis's ``|y - c|^2 - R^2`` (Section 4.1.1)."""
+        return (y1 - self.center[0]) ** 2 + (y2 - self.center[1]) ** 2 - self.radius**2
+
     def _kind_jet(self, y1: float, y2: float, kind: str) -> tuple[list[float], bool, int]:
         ex, ey = y1 - self.center[0], y2 - self.center[1]
         return [ex * ex + ey * ey - self.radius**2, 2.0 * ex, 2.0 * ey, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0], True, 0
@@ -124,6 +128,12 @@ class Sine(Path):
         a, w = self.amplitude, self.w
         c, s = math.cos(u / w), math.sin(u / w)
         return u, a * c, 1.0, -a / w * s, 0.0, -a / (w * w) * c, 0.0, a / w**3 * s
+
+    def symbolic_implicit(self, y1, y2):
+        """The thesis's ``y2 - A cos(y1 / w)`` (Section 4.4.1)."""
+        import sympy as sp
+
+        return y2 - self.amplitude * sp.cos(y1 / self.w)
 
     def _kind_jet(self, y1: float, y2: float, kind: str) -> tuple[list[float], bool, int]:
         a, w = self.amplitude, self.w

@@ -360,6 +360,11 @@ class Path:
         """Jet of a subclass's own implicit function ``kind`` (one of ``implicit_kinds``)."""
         raise ValueError(f"path {self.name!r} has no implicit function {kind!r}")
 
+    def symbolic_implicit(self, y1, y2):
+        """A closed-form sympy implicit function of the path in the symbols ``y1, y2``, or
+        ``None`` (splines have none; the Chapter 3 analysis needs one)."""
+        return None
+
     def implicit(self, y: np.ndarray, *, kind: str = "distance", hint: Projection | None = None) -> Implicit:
         """An implicit function of the path at ``y`` (2,) with partials up to 3rd order.
 

@@ -85,3 +85,45 @@ def test_unwritable_output_fails_cleanly(capsys, tmp_path, where):
     code, _, err = run(capsys, "model", "car", "--out", str(tmp_path / where))
     assert code == 1 and "failed" in err and err.count("\n") == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
+
+
+def test_analyze_trailer_json(capsys):
+    code, out, _ = run(capsys, "analyze", "trailer", "--json")
+    assert code == 0
+    report = json.loads(out)
+    assert report["n_star"] == 1 and report["relative_degree_uniform"] is False
+    assert report["involutive"] is False and report["involutive_closure_rank"] == 4
+    assert report["verdict"].startswith("unsolvable")
+
+
+def test_analyze_at_a_state_reports_h_and_lglfh(capsys):
+    code, out, _ = run(
+        capsys,
+        "analyze",
+        "car",
+        "circle:radius=10",
+        "--param",
+        "v=2",
+        "--param",
+        "l=3",
+        "--state",
+        f"10,0,{math.pi / 2},0.2",
+        "--json",
+    )
+    assert code == 0
+    report = json.loads(out)
+    assert len(report["H"]) == 3 and len(report["LgLfH"]) == 3  # r = n - n* = 3
+    assert report["LgLfH"][2] == pytest.approx(4.0 / 3.0 * (1 + math.tan(0.2) ** 2) * -20.0)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["analyze", "car", "indy"], "no closed-form implicit function"),
+        (["analyze", "car", "--state", "1,2"], "--state needs 4 numbers"),
+        (["analyze", "boat"], "unknown vehicle 'boat'"),
+    ],
+)
+def test_analyze_bad_input(capsys, argv, message):
+    code, _, err = run(capsys, *argv)
+    assert code == 2 and message in err

@@ -212,3 +212,30 @@ def test_jet_symbols_order_matches_the_path_jet():
         "g_222",
     ]
     assert sp.Symbol("g_12", real=True) in jet_symbols(2)
+
+
+@pytest.mark.parametrize("name", ["unicycle", "car", "hovercraft"])
+def test_state_on_path_is_on_gamma_star(name):
+    vehicle = get_vehicle(name)
+    path = get_path("indy-fine")
+    controller = TFLController(vehicle, path)
+    for s in (100.0, 1500.0):
+        f = path.frenet(np.array(s))
+        x = vehicle.state_on_path(path.position(np.array(s)), math.atan2(f["T"][1], f["T"][0]), float(f["kappa"]))
+        assert np.abs(controller.transverse(x)[0]).max() < 1e-8
+
+
+def test_user_defined_controller_registers():
+    from controllers import CONTROLLERS, Controller, register_controller
+
+    @register_controller
+    class Straight(Controller):
+        name = "straight-test"
+
+        def _law(self, x, t):
+            return 0.0, False, ()
+
+    try:
+        assert make_controller("straight-test", get_vehicle("unicycle"), Circle(5.0)).control(np.zeros(3)).u == 0.0
+    finally:
+        CONTROLLERS.pop("straight-test")

@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from models import VEHICLES, ParameterError, build_mjspec, get_vehicle
-from paths import NAMED
+from paths import NAMED, PathError, get_path
 from tflsim import __version__
 from tflsim.atomic import write_text_atomic
 from tflsim.steady_turn import steady_turn
@@ -103,6 +103,56 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from controllers.feasibility import analyze_vehicle  # sympy-heavy: load only for this command
+
+    vehicle = get_vehicle(args.vehicle, **parse_params(args.param))
+    path = get_path(args.path or vehicle.spec.analysis_path)
+    state = None
+    if args.state is not None:
+        state = [float(v) for v in args.state.split(",")]
+        if len(state) != vehicle.n:
+            raise UsageError(
+                f"--state needs {vehicle.n} numbers ({', '.join(vehicle.spec.state_names)}), got {len(state)}"
+            )
+    report, values = analyze_vehicle(vehicle, path, state=state)
+    out = {
+        "vehicle": vehicle.name,
+        "path": path.name,
+        "params": dict(vehicle.params),
+        "relative_degree": report.relative_degree,
+        "relative_degree_uniform": report.relative_degree_uniform,
+        "n_star": report.n_star,
+        "transverse_controllable": report.transverse_controllable,
+        "involutive": report.involutive,
+        "involutive_closure_rank": report.involutive_closure_rank,
+        "verdict": report.verdict,
+        "zero_dynamics_rows": report.zero_dynamics_rows,
+        "notes": report.notes,
+    }
+    if values is not None:
+        out.update(values)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"{vehicle.name} on {path.name}: {report.verdict}")
+    for key in (
+        "n_star",
+        "relative_degree",
+        "relative_degree_uniform",
+        "transverse_controllable",
+        "involutive",
+        "involutive_closure_rank",
+    ):
+        print(f"  {key:25s} {out[key]}")
+    for note in report.notes:
+        print(f"  - {note}")
+    if values is not None:
+        print(f"  H_k at the state       {values['H']}")
+        print(f"  L_g L_f^k H_0          {values['LgLfH']}")
+    return 0
+
+
 def _cmd_model(args: argparse.Namespace) -> int:
     vehicle = get_vehicle(args.vehicle, **parse_params(args.param))
     xml = build_mjspec(vehicle).to_xml()
@@ -131,6 +181,14 @@ def build_parser() -> argparse.ArgumentParser:
     lst.add_argument("--json", action="store_true")
     lst.set_defaults(func=_cmd_list)
 
+    analyze = sub.add_parser("analyze", help="the thesis's Chapter 3 feasibility analysis of a vehicle on a path")
+    analyze.add_argument("vehicle", help=f"one of {', '.join(VEHICLES)}")
+    analyze.add_argument("path", nargs="?", help="a path with a closed-form implicit function (default: the thesis's)")
+    analyze.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
+    analyze.add_argument("--state", metavar="X1,X2,...", help="also evaluate H_k and L_g L_f^k H_0 here")
+    analyze.add_argument("--json", action="store_true")
+    analyze.set_defaults(func=_cmd_analyze)
+
     model = sub.add_parser("model", help="write a vehicle's MJCF with parameters applied (for a viewer)")
     model.add_argument("vehicle", help=f"one of {', '.join(VEHICLES)}")
     model.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
@@ -147,7 +205,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(["run", *(argv or [])])
     try:
         return args.func(args)
-    except (UsageError, ParameterError) as error:
+    except (UsageError, ParameterError, PathError) as error:
         print(f"tflsim: error: {error}", file=sys.stderr)
         return 2
     except (ValueError, OSError) as error:
