@@ -25,7 +25,8 @@ class LQR(Controller):
     """LQR path following.
 
     Args:
-      max_error: cross-track error weighted as 1 (m), Bryson's rule.
+      max_error: cross-track error weighted as 1 (m), Bryson's rule; the default 0.2 m is the best
+        of a sweep (``benchmarks/tune_baselines.py``).
       max_heading_error: heading error weighted as 1 (rad).
       max_correction: yaw-rate correction weighted as 1 (rad/s).
       servo_rate: inner-loop bandwidth (1/s) for vehicles steered through a state.
@@ -38,7 +39,7 @@ class LQR(Controller):
         vehicle: Vehicle,
         path: Path,
         *,
-        max_error: float = 1.0,
+        max_error: float = 0.2,
         max_heading_error: float = 0.2,
         max_correction: float = 0.5,
         servo_rate: float = 10.0,

@@ -23,8 +23,11 @@ class PurePursuit(Controller):
 
     Args:
       lookahead: lookahead distance L_d, m; default: the distance covered in
-        ``lookahead_time`` at the vehicle's speed, at least 1 m.
-      lookahead_time: s (default 1 s, a common choice; the benchmark's tuning is in BENCHMARKS.md).
+        ``lookahead_time`` at the vehicle's speed, at least ``min_lookahead``.
+      lookahead_time: s; the default 0.15 s is the best of a sweep (car, Toronto Indy circuit,
+        50 m/s: ``benchmarks/tune_baselines.py``, results in BENCHMARKS.md).
+      min_lookahead: m; below about 3 m the car's and the hovercraft's inner loops
+        destabilise pure pursuit at 5 m/s (``tests/test_controllers_baselines.py``).
       servo_rate: inner-loop bandwidth (1/s) for vehicles steered through a state.
     """
 
@@ -36,11 +39,12 @@ class PurePursuit(Controller):
         path: Path,
         *,
         lookahead: float | None = None,
-        lookahead_time: float = 1.0,
+        lookahead_time: float = 0.15,
+        min_lookahead: float = 3.0,
         servo_rate: float = 10.0,
     ) -> None:
         self.actuation = YawRateActuation(vehicle, servo_rate=servo_rate)
-        self._lookahead, self.lookahead_time = lookahead, lookahead_time
+        self._lookahead, self.lookahead_time, self.min_lookahead = lookahead, lookahead_time, min_lookahead
         super().__init__(vehicle, path)
 
     def reset(self) -> None:
@@ -48,7 +52,7 @@ class PurePursuit(Controller):
 
     def _law(self, x: np.ndarray, t: float) -> tuple[float, bool, tuple[float, ...]]:
         px, py, heading, speed = self.actuation.motion(x)
-        ahead = self._lookahead or max(1.0, speed * self.lookahead_time)
+        ahead = self._lookahead or max(self.min_lookahead, speed * self.lookahead_time)
         self._hint = self.path.project(np.array([px, py]), hint=self._hint)
         target_s = self._hint.s + ahead
         at_end = not self.path.closed and target_s > self.path.length

@@ -21,7 +21,7 @@ class Stanley(Controller):
     """Stanley.
 
     Args:
-      gain: k (1/s); default 2.5, within the range of the original paper's tuning.
+      gain: k (1/s); the default 0.25 is the best of a sweep (``benchmarks/tune_baselines.py``).
       softening: added to the speed in atan(k e / (v + softening)), m/s.
       servo_rate: bandwidth of the steering-rate servo (1/s).
     """
@@ -29,7 +29,7 @@ class Stanley(Controller):
     name = "stanley"
 
     def __init__(
-        self, vehicle: Vehicle, path: Path, *, gain: float = 2.5, softening: float = 1.0, servo_rate: float = 10.0
+        self, vehicle: Vehicle, path: Path, *, gain: float = 0.25, softening: float = 1.0, servo_rate: float = 10.0
     ) -> None:
         if vehicle.name != "car":
             raise ValueError(

@@ -25,13 +25,14 @@ class TrajectoryTracking(Controller):
 
     Args:
       length_scale: lateral length scale L (m) of the error dynamics: k_y = 1 / L^2,
-        k_theta = 2 / L (critically damped at small errors). Default 10 m.
+        k_theta = 2 / L (critically damped at small errors); the default 4 m is the best of a sweep
+        (``benchmarks/tune_baselines.py``).
       servo_rate: inner-loop bandwidth (1/s) for vehicles steered through a state.
     """
 
     name = "tracking"
 
-    def __init__(self, vehicle: Vehicle, path: Path, *, length_scale: float = 10.0, servo_rate: float = 10.0) -> None:
+    def __init__(self, vehicle: Vehicle, path: Path, *, length_scale: float = 4.0, servo_rate: float = 10.0) -> None:
         self.actuation = YawRateActuation(vehicle, servo_rate=servo_rate)
         self.k_y, self.k_theta = 1.0 / length_scale**2, 2.0 / length_scale
         self.speed = self.actuation.motion(np.zeros(vehicle.n))[3]

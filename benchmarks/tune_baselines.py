@@ -1,0 +1,82 @@
+"""How the baselines' default gains were chosen: a sweep of each one's main parameter.
+
+    python benchmarks/tune_baselines.py > /tmp/tuning.md
+
+Every baseline gets the same information and input as TFL: the state, the path,
+and the vehicle's single input. The sweep runs the car (v = 50 m/s, l = 15 m, the
+thesis's) once round the Toronto Indy circuit (``indy``, the thesis's 38-knot
+spline) on the ideal model, starting 1 m to the left of the path, with the input
+held over 5 ms steps (RK4), and reports the RMS and largest cross-track error of
+the rear axle after the first 10 s. TFL at the thesis's gains is the reference row.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from common import machine
+
+from controllers import make_controller
+from models import get_vehicle
+from paths import get_path
+
+
+def lap_errors(controller_name: str, options: dict, *, dt: float = 0.005) -> tuple[float, float, bool]:
+    car = get_vehicle("car")
+    path = get_path("indy")
+    controller = make_controller(controller_name, car, path, **options)
+    d = path.derivatives(np.array(0.0))
+    heading = math.atan2(d[1, 1], d[1, 0])
+    x = np.array([*(d[0] + [-math.sin(heading), math.cos(heading)]), heading, 0.0])
+    steps = int(path.length / car.v / dt)
+    errors, hint, failed = [], None, False
+    for k in range(steps):
+        u = controller.control(x, k * dt).u
+        k1 = car.xdot(x, u)
+        k2 = car.xdot(x + dt / 2 * k1, u)
+        k3 = car.xdot(x + dt / 2 * k2, u)
+        k4 = car.xdot(x + dt * k3, u)
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if not np.all(np.isfinite(x)) or abs(x[3]) > car.params["max_steer"] + 1e-6:
+            failed = True
+            break
+        hint = path.project(x[:2], hint=hint)
+        if k * dt >= 10.0:
+            errors.append(hint.distance)
+    e = np.array(errors) if errors else np.array([np.inf])
+    return float(np.sqrt(np.mean(e**2))), float(np.max(np.abs(e))), failed
+
+
+SWEEPS = [
+    ("tfl", "gains", [(6.0, 7.0, 8.0)]),
+    ("pure-pursuit", "lookahead_time", [0.1, 0.15, 0.2, 0.3, 0.5, 1.0]),
+    ("stanley", "gain", [0.1, 0.25, 0.5, 1.0, 2.5, 5.0]),
+    ("lqr", "max_error", [0.1, 0.2, 0.3, 0.5, 1.0, 3.0]),
+    ("tracking", "length_scale", [3.0, 4.0, 5.0, 7.0, 10.0, 20.0]),
+]
+
+
+def main() -> None:
+    rows = [
+        "## Baseline tuning: the car on the Toronto Indy circuit (ideal model)",
+        "",
+        f"Machine: {machine()}. Produced by `python benchmarks/tune_baselines.py`.",
+        "",
+        "| controller | parameter | value | e_rms (m) | e_max (m) | note |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, parameter, values in SWEEPS:
+        results = []
+        for value in values:
+            rms, worst, failed = lap_errors(name, {parameter: value})
+            results.append((rms, value, worst, failed))
+        best = min(results, key=lambda r: (r[3], r[0]))
+        for rms, value, worst, failed in results:
+            note = "failed (steering limit or divergence)" if failed else ("best" if (rms, value) == best[:2] else "")
+            rows.append(f"| {name} | {parameter} | {value} | {rms:.4f} | {worst:.4f} | {note} |")
+    print("\n".join(rows))
+
+
+if __name__ == "__main__":
+    main()
