@@ -20,6 +20,7 @@ from common import machine
 from controllers import make_controller
 from models import get_vehicle
 from paths import get_path
+from tflsim.ideal import sampled_run
 
 
 def lap_errors(controller_name: str, options: dict, *, dt: float = 0.005) -> tuple[float, float, bool]:
@@ -30,20 +31,16 @@ def lap_errors(controller_name: str, options: dict, *, dt: float = 0.005) -> tup
     heading = math.atan2(d[1, 1], d[1, 0])
     x = np.array([*(d[0] + [-math.sin(heading), math.cos(heading)]), heading, 0.0])
     steps = int(path.length / car.v / dt)
-    errors, hint, failed = [], None, False
-    for k in range(steps):
-        u = controller.control(x, k * dt).u
-        k1 = car.xdot(x, u)
-        k2 = car.xdot(x + dt / 2 * k1, u)
-        k3 = car.xdot(x + dt / 2 * k2, u)
-        k4 = car.xdot(x + dt * k3, u)
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if not np.all(np.isfinite(x)) or abs(x[3]) > car.params["max_steer"] + 1e-6:
+    errors, hint, failed, done = [], None, False, 0
+    for t, state, _ in sampled_run(car, controller, x, dt=dt, steps=steps):
+        done += 1
+        if abs(state[3]) > car.params["max_steer"] + 1e-6:
             failed = True
             break
-        hint = path.project(x[:2], hint=hint)
-        if k * dt >= 10.0:
+        hint = path.project(state[:2], hint=hint)
+        if t > 10.0:
             errors.append(hint.distance)
+    failed |= done < steps  # the state stopped being finite
     e = np.array(errors) if errors else np.array([np.inf])
     return float(np.sqrt(np.mean(e**2))), float(np.max(np.abs(e))), failed
 

@@ -3,7 +3,9 @@
 For a system ``x' = f(x) + g(x) u`` with output ``y = h(x)`` and path constraints
 ``gamma(y) = 0`` (p - 1 of them), :func:`analyze`
 
-1. runs the zero-dynamics algorithm in its implementation form (Section 4.4.2):
+1. runs the zero-dynamics algorithm in its implementation form (Section 4.4.2, for one
+   input: it stops at the first row whose ``L_g`` does not vanish, exact for one constraint
+   and for the thesis's examples; not the general multi-row step):
    ``H_0 = gamma o h``; a row whose ``L_g`` vanishes on the current manifold gets its
    ``L_f`` appended; the algorithm stops when some row's ``L_g`` does not vanish there.
    "Vanishes on the manifold" is checked symbolically where it is identically zero,
@@ -210,19 +212,27 @@ def analyze(
                 checks.append(np.min(np.abs(values_on)) > 1e-9)
             lie = lie_derivative(lie, f, x)
         uniform = relative_degree == r and all(checks)
+        if relative_degree is not None:
+            coefficient = _numeric(lie_derivative(_lie_power(alpha, f, x, relative_degree - 1), g, x), x)
+            if np.max(np.abs(np.atleast_1d(coefficient(gamma_star.T)))) < 1e-8:
+                notes.append(
+                    f"L_g L_f^{relative_degree - 1} (gamma o h) vanishes on Gamma*: gamma o h has no relative "
+                    f"degree there (its generic one, {relative_degree}, fails on Gamma*)"
+                )
+                relative_degree = None
 
     # Transverse linear controllability: [ker dH, g, ..., ad_f^(r-1) g].
     fields = [ad(f, g, x, k) for k in range(r)]
     field_fn = _numeric(sp.Matrix.hstack(*fields), x)
-    conditions = []
-    well = 0
-    for p, c in zip(gamma_star, around):
-        for q in np.vstack([p, c]):
-            _, _, vt = np.linalg.svd(jac_fn(q))
-            tangent = vt[len(rows) :].T  # (n, n*) basis of ker dH
-            conditions.append(np.linalg.cond(np.hstack([tangent, field_fn(q)])))
-        well += int(np.sum(np.array(conditions[-per_cube:]) < condition_limit))
-    controllable = bool(np.max(conditions) < condition_limit)
+
+    def condition(q: np.ndarray) -> float:
+        _, _, vt = np.linalg.svd(jac_fn(q))
+        tangent = vt[len(rows) :].T  # (n, n*) basis of ker dH
+        return float(np.linalg.cond(np.hstack([tangent, field_fn(q)])))
+
+    conditions = [condition(p) for p in gamma_star]
+    controllable = bool(max(conditions) < condition_limit)  # condition (3.2) holds on Gamma*
+    well = sum(int(condition(q) < condition_limit) for c in around for q in c)
     notes.append(
         f"{well} of {len(gamma_star) * per_cube} points around Gamma* give a well-conditioned "
         f"transverse-controllability matrix (condition < {condition_limit:g})"
@@ -259,18 +269,28 @@ def analyze(
     )
 
 
+def _lie_power(expr: sp.Expr, f: sp.Matrix, x: sp.Matrix, k: int) -> sp.Expr:
+    """L_f^k expr."""
+    for _ in range(k):
+        expr = lie_derivative(expr, f, x)
+    return expr
+
+
 def _involutivity(generators: Sequence[sp.Matrix], x: sp.Matrix, at: np.ndarray) -> tuple[bool, int]:
     """(is span{generators} involutive at the points ``at``, rank of its involutive closure there)."""
     if not generators:
         return True, 0
 
-    def rank(vectors: Sequence[sp.Matrix]) -> int:
+    def ranks(vectors: Sequence[sp.Matrix]) -> np.ndarray:
         fn = _numeric(sp.Matrix.hstack(*vectors), x)
-        return max(np.linalg.matrix_rank(fn(p), tol=1e-9) for p in at)
+        return np.array([np.linalg.matrix_rank(fn(p), tol=1e-9) for p in at])
 
-    base = rank(generators)
+    def rank(vectors: Sequence[sp.Matrix]) -> int:
+        return int(ranks(vectors).max())
+
+    base = ranks(generators)
     brackets = [bracket(a, b, x) for a, b in itertools.combinations(generators, 2)]
-    involutive = all(rank([*generators, b]) == base for b in brackets)
+    involutive = all(np.array_equal(ranks([*generators, b]), base) for b in brackets)  # point by point
     closure = list(generators)
     for _ in range(len(x)):  # add brackets until the rank stops growing
         current = rank(closure)

@@ -36,6 +36,13 @@ class ControlOutput(NamedTuple):
     xi: tuple[float, ...] = ()
 
 
+def require_positive(**values: float) -> None:
+    """Raise ``ValueError`` naming any option that is not a positive finite number."""
+    for name, value in values.items():
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"option {name!r} must be a positive number, got {value!r}")
+
+
 class Controller:
     """Base of path-following controllers. Subclasses implement :meth:`_law`.
 

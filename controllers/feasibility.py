@@ -26,7 +26,7 @@ def analyze_vehicle(
     """The Chapter 3 report for ``vehicle`` on ``path``, and H_k, L_g L_f^k H_0 (k < n - n*) at
     ``state`` if given.
 
-    The path needs a closed-form implicit function (circle, line, sinusoid). The
+    The path needs a closed-form implicit function (circle, sinusoid). The
     zero-dynamics algorithm starts from the vehicle's on-path state at arc length ``s``;
     Gamma* is sampled ``points`` times, a tenth of the path's tube radius apart.
 
@@ -37,7 +37,7 @@ def analyze_vehicle(
     if gamma is None:
         raise PathError(
             f"path {path.name!r} has no closed-form implicit function; the Chapter 3 analysis needs one "
-            "(use a circle, line or sine path)"
+            "(use a circle or sine path)"
         )
     f = path.frenet(np.array(s))
     point = path.position(np.array(s))

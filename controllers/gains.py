@@ -22,14 +22,18 @@ def check_hurwitz(gains: Sequence[float], *, relative_degree: int) -> tuple[floa
     Raises:
       GainError: wrong count, or a closed-loop root with nonnegative real part.
     """
+    if isinstance(gains, str):
+        raise GainError(f"gains must be a sequence of numbers, got the string {gains!r}")
     gains = tuple(float(k) for k in gains)
     if len(gains) != relative_degree:
         raise GainError(
             f"{len(gains)} gains given; the transverse dynamics have relative degree {relative_degree}, "
             f"so give {relative_degree} (k_1 multiplies alpha, k_{relative_degree} its highest derivative)"
         )
+    if not np.all(np.isfinite(gains)):
+        raise GainError(f"gains {list(gains)} must be finite numbers")
     roots = characteristic_roots(gains)
-    if not np.all(np.isfinite(gains)) or np.max(roots.real) >= 0:
+    if np.max(roots.real) >= 0:
         raise GainError(
             f"gains {list(gains)} are not Hurwitz: closed-loop roots {np.round(roots, 4).tolist()}; "
             "every root needs a negative real part (for r = 3: all k > 0 and k_2 k_3 > k_1)"
@@ -42,7 +46,9 @@ def gains_from_poles(poles: Sequence[complex]) -> tuple[float, ...]:
 
     Complex poles must come in conjugate pairs; all need negative real parts.
     """
-    poles = np.asarray(poles, dtype=complex)
+    poles = np.asarray(poles, dtype=complex).reshape(-1)
+    if len(poles) == 0 or not np.all(np.isfinite(poles)):
+        raise GainError(f"poles must be a non-empty sequence of finite numbers, got {poles.tolist()}")
     if np.any(poles.real >= 0):
         raise GainError(f"poles {poles.tolist()} must all have negative real parts")
     coefficients = np.poly(poles)

@@ -4,7 +4,8 @@ Error state ``(e, psi_e)``: signed cross-track error (left positive) and the ang
 the direction of motion from the path tangent; ``e' = V sin(psi_e) ~ V psi_e`` and
 ``psi_e' = w - V kappa``. The yaw-rate command is ``V kappa - K (e, psi_e)`` with ``K``
 from the continuous algebraic Riccati equation, tracked through the vehicle's input by
-:class:`controllers.steering.YawRateActuation`. Weights by Bryson's rule from the
+:class:`controllers.steering.YawRateActuation` (for the 1-trailer the tractor's axle is
+steered). Weights by Bryson's rule from the
 largest acceptable error, heading error and yaw-rate correction (documented defaults).
 """
 
@@ -15,7 +16,7 @@ import math
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
-from controllers.base import Controller
+from controllers.base import Controller, require_positive
 from controllers.steering import YawRateActuation, wrap_angle
 from models import Vehicle
 from paths import Path
@@ -44,6 +45,12 @@ class LQR(Controller):
         max_correction: float = 0.5,
         servo_rate: float = 10.0,
     ) -> None:
+        require_positive(
+            max_error=max_error,
+            max_heading_error=max_heading_error,
+            max_correction=max_correction,
+            servo_rate=servo_rate,
+        )
         self.actuation = YawRateActuation(vehicle, servo_rate=servo_rate)
         speed = self.actuation.motion(np.zeros(vehicle.n))[3]
         A = np.array([[0.0, speed], [0.0, 0.0]])

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from controllers.base import Controller
+from controllers.base import Controller, require_positive
 from controllers.steering import YawRateActuation
 from models import Vehicle
 from paths import Path
@@ -43,6 +43,9 @@ class PurePursuit(Controller):
         min_lookahead: float = 3.0,
         servo_rate: float = 10.0,
     ) -> None:
+        require_positive(lookahead_time=lookahead_time, min_lookahead=min_lookahead, servo_rate=servo_rate)
+        if lookahead is not None:
+            require_positive(lookahead=lookahead)
         self.actuation = YawRateActuation(vehicle, servo_rate=servo_rate)
         self._lookahead, self.lookahead_time, self.min_lookahead = lookahead, lookahead_time, min_lookahead
         super().__init__(vehicle, path)
@@ -52,7 +55,7 @@ class PurePursuit(Controller):
 
     def _law(self, x: np.ndarray, t: float) -> tuple[float, bool, tuple[float, ...]]:
         px, py, heading, speed = self.actuation.motion(x)
-        ahead = self._lookahead or max(self.min_lookahead, speed * self.lookahead_time)
+        ahead = self._lookahead if self._lookahead is not None else max(self.min_lookahead, speed * self.lookahead_time)
         self._hint = self.path.project(np.array([px, py]), hint=self._hint)
         target_s = self._hint.s + ahead
         at_end = not self.path.closed and target_s > self.path.length

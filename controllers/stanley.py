@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from controllers.base import Controller
+from controllers.base import Controller, require_positive
 from controllers.steering import wrap_angle
 from models import Vehicle
 from paths import Path
@@ -36,6 +36,7 @@ class Stanley(Controller):
                 f"stanley is a front-axle steering law and applies to the car, not the {vehicle.name}; "
                 "use pure-pursuit, lqr or tfl"
             )
+        require_positive(gain=gain, softening=softening, servo_rate=servo_rate)
         self.gain, self.softening, self.servo_rate = gain, softening, servo_rate
         self.max_steer = vehicle.params["max_steer"]
         super().__init__(vehicle, path)

@@ -10,7 +10,7 @@ import sympy as sp
 
 from controllers.base import Controller
 from controllers.gains import check_hurwitz, gains_from_poles
-from controllers.synthesis import abstract_law
+from controllers.synthesis import SynthesisError, abstract_law
 from models import Vehicle
 from paths import Path
 
@@ -50,6 +50,10 @@ class TFLController(Controller):
         relative_degree: int | None = None,
         singular_tolerance: float = 1e-9,
     ) -> None:
+        if relative_degree is not None and not 1 <= relative_degree <= vehicle.n:
+            raise ValueError(f"relative_degree must be between 1 and n = {vehicle.n}, got {relative_degree!r}")
+        if not singular_tolerance >= 0:
+            raise ValueError(f"singular_tolerance must be >= 0, got {singular_tolerance!r}")
         if implicit not in path.implicit_kinds:
             raise ValueError(f"path {path.name!r} offers implicit functions {path.implicit_kinds}, not {implicit!r}")
         self.law, self._compiled = abstract_law(vehicle.spec, relative_degree)
@@ -68,6 +72,25 @@ class TFLController(Controller):
         self._lower, self._upper = vehicle.state_bounds()
         self._jet_length = len(self.law.args[2])
         super().__init__(vehicle, path)
+        if relative_degree is None:
+            self._check_relative_degree_on_path()
+
+    def _check_relative_degree_on_path(self) -> None:
+        """Refuse a law whose input coefficient vanishes on the path (no relative degree on
+        Gamma*, e.g. the 1-trailer's path constraint, Section 4.4.3)."""
+        f = self.path.frenet(np.array(0.0))
+        x = self.vehicle.state_on_path(
+            self.path.position(np.array(0.0)), math.atan2(f["T"][1], f["T"][0]), float(f["kappa"])
+        )
+        _, _, gain, _ = self.transverse(x)
+        self.reset()
+        if abs(gain) <= max(self.singular_tolerance, 1e-9):
+            r = self.law.relative_degree
+            raise SynthesisError(
+                f"{self.vehicle.name}: L_g L_f^{r - 1} alpha vanishes on the path, so alpha = gamma o h has no "
+                f"relative degree {r} there and TFL by Corollary 3.1.2 does not apply; pass "
+                f"relative_degree={r + 1} for the approximate law that ignores it (Remark 4.4.2, not a TFL solution)"
+            )
 
     def reset(self) -> None:
         self._hint = None

@@ -1,7 +1,8 @@
 """Trajectory tracking along the same path: follow a reference that moves at the nominal speed.
 
 The reference point is ``sigma(s0 + V t)``, ``V`` the vehicle's nominal path speed and
-``s0`` where the run starts; the law is Kanayama et al.'s (1990) yaw-rate law
+``s0`` where the run starts (for the 1-trailer the tractor's axle is steered); the law is
+Kanayama et al.'s (1990) yaw-rate law
 ``w = w_ref + V (k_y e_y + k_theta sin e_theta)`` on the error in the vehicle's frame. The
 speed is fixed, so only the steering can close the along-track error: a vehicle that
 falls behind its reference cuts corners to catch up. That is the thesis's contrast
@@ -14,7 +15,7 @@ import math
 
 import numpy as np
 
-from controllers.base import Controller
+from controllers.base import Controller, require_positive
 from controllers.steering import YawRateActuation, wrap_angle
 from models import Vehicle
 from paths import Path
@@ -33,6 +34,7 @@ class TrajectoryTracking(Controller):
     name = "tracking"
 
     def __init__(self, vehicle: Vehicle, path: Path, *, length_scale: float = 4.0, servo_rate: float = 10.0) -> None:
+        require_positive(length_scale=length_scale, servo_rate=servo_rate)
         self.actuation = YawRateActuation(vehicle, servo_rate=servo_rate)
         self.k_y, self.k_theta = 1.0 / length_scale**2, 2.0 / length_scale
         self.speed = self.actuation.motion(np.zeros(vehicle.n))[3]
@@ -57,5 +59,5 @@ class TrajectoryTracking(Controller):
         e_y = -math.sin(heading) * dx + math.cos(heading) * dy
         e_theta = wrap_angle(ref_heading - heading)
         yaw_rate = self.speed * kappa + speed * (self.k_y * e_y + self.k_theta * math.sin(e_theta))
-        past_end = not self.path.closed and s > self.path.length
+        past_end = not self.path.closed and s >= self.path.length
         return self.actuation.input_for(x, yaw_rate), past_end, ()

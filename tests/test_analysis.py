@@ -41,7 +41,8 @@ def test_trailer_problems_2_and_3_are_unsolvable():
     report = analyze(system, step=1.0, points=20, per_cube=100)
     assert report.n_star == 1 and len(report.zero_dynamics_rows) == 3  # Gamma* = {H_2 = 0}
     # L_g H_0 = 0; L_g L_f H_0 = 0 on Gamma* but changing sign nearby: no uniform relative degree.
-    assert report.relative_degree == 2 and not report.relative_degree_uniform
+    assert report.relative_degree is None and not report.relative_degree_uniform
+    assert any("no relative degree there" in note for note in report.notes)
     assert any("changes sign" in note for note in report.notes)
     # Transverse linear controllability holds at all 2000 random points (Fig. 4.16) ...
     assert report.transverse_controllable and "2000 of 2000" in " ".join(report.notes)

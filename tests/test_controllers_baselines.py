@@ -10,19 +10,14 @@ from controllers import make_controller
 from controllers.steering import YawRateActuation
 from models import get_vehicle
 from paths import Circle
+from tflsim.ideal import sampled_run
 
 
 def simulate(vehicle, controller, x0, *, dt, steps):
-    """RK4 with the input held over each step; returns the signed errors of the steered point."""
-    x = np.array(x0, dtype=float)
+    """The ideal model under the sampled controller; the signed errors of the steered point."""
+    x = x0
     errors = []
-    for k in range(steps):
-        u = controller.control(x, k * dt).u
-        k1 = vehicle.xdot(x, u)
-        k2 = vehicle.xdot(x + dt / 2 * k1, u)
-        k3 = vehicle.xdot(x + dt / 2 * k2, u)
-        k4 = vehicle.xdot(x + dt * k3, u)
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    for _, x, _ in sampled_run(vehicle, controller, x0, dt=dt, steps=steps):
         errors.append(controller.path.project(x[:2]).distance)
     return np.array(errors), x
 
@@ -79,3 +74,20 @@ def test_tracking_reference_moves_with_time():
     s0, *_ = c.reference(0.0)
     s5, *_ = c.reference(5.0)
     assert s5 - s0 == pytest.approx(10.0)  # 2 m/s for 5 s
+
+
+@pytest.mark.parametrize(
+    ("name", "options"),
+    [
+        ("lqr", {"max_error": 0.0}),
+        ("tracking", {"length_scale": 0.0}),
+        ("pure-pursuit", {"lookahead": -1.0}),
+        ("pure-pursuit", {"lookahead": 0.0}),
+        ("lqr", {"servo_rate": -5.0}),
+    ],
+)
+def test_bad_baseline_options_are_named(name, options):
+    with pytest.raises(ValueError, match=next(iter(options))):
+        make_controller(name, get_vehicle("car"), Circle(50.0), **options)
+    with pytest.raises(ValueError, match="'gain'"):
+        make_controller("stanley", get_vehicle("car"), Circle(50.0), gain=-1.0)

@@ -13,6 +13,7 @@ from controllers.lie import jet_symbols
 from controllers.synthesis import abstract_law
 from models import VEHICLES, get_vehicle
 from paths import Circle, get_path
+from tflsim.ideal import sampled_run
 
 
 @pytest.mark.parametrize("name", list(VEHICLES))
@@ -136,18 +137,10 @@ def test_singularity_saturates_and_is_reported():
 
 
 def rk4_zero_order_hold(vehicle, controller, x0, *, dt, steps):
-    """Fixed-step RK4 with the input held over each step (a sampled controller)."""
-    x = np.array(x0, dtype=float)
-    out = [x.copy()]
-    for _ in range(steps):
-        u = controller.control(x).u
-        k1 = vehicle.xdot(x, u)
-        k2 = vehicle.xdot(x + dt / 2 * k1, u)
-        k3 = vehicle.xdot(x + dt / 2 * k2, u)
-        k4 = vehicle.xdot(x + dt * k3, u)
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        out.append(x.copy())
-    return np.array(out)
+    """States (steps + 1, n) of the ideal model under the sampled controller."""
+    states = [np.array(x0, dtype=float)]
+    states += [x for _, x, _ in sampled_run(vehicle, controller, x0, dt=dt, steps=steps)]
+    return np.array(states)
 
 
 def test_trailer_approximate_law_converges_on_the_sinusoid():
@@ -239,3 +232,40 @@ def test_user_defined_controller_registers():
         assert make_controller("straight-test", get_vehicle("unicycle"), Circle(5.0)).control(np.zeros(3)).u == 0.0
     finally:
         CONTROLLERS.pop("straight-test")
+
+
+@pytest.mark.parametrize("name", ["unicycle", "car", "hovercraft"])
+def test_started_on_gamma_star_of_a_spline_the_vehicle_stays_on_it(name):
+    """Where the curvature varies, u = 0 would leave the path: the law must do the work."""
+    vehicle = get_vehicle(name, v=20.0)
+    path = get_path("indy-fine")
+    controller = TFLController(vehicle, path)
+    f = path.frenet(np.array(200.0))
+    x0 = vehicle.state_on_path(path.position(np.array(200.0)), math.atan2(f["T"][1], f["T"][0]), float(f["kappa"]))
+    _, x = closed_loop(vehicle, controller, x0, 15.0, rtol=1e-11, samples=300)
+    errors = [abs(path.project(vehicle.output(state)).distance) for state in x]
+    assert max(errors) < 1e-7
+    # The steering input really varied: an open-loop u = 0 would not have done this.
+    inputs = [controller.control(state).u for state in x]
+    assert np.ptp(inputs) > 1e-2
+
+
+def test_trailer_path_constraint_is_refused_without_the_approximation():
+    with pytest.raises(ValueError, match=r"no relative degree 2 there.*relative_degree=3"):
+        TFLController(get_vehicle("trailer"), get_path("sine"))
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"gains": "678"}, "sequence of numbers"),
+        ({"gains": (6.0, math.nan, 8.0)}, "finite"),
+        ({"poles": []}, "non-empty"),
+        ({"relative_degree": 0}, "between 1 and n"),
+        ({"relative_degree": 5}, "between 1 and n"),
+        ({"singular_tolerance": -1.0}, "singular_tolerance"),
+    ],
+)
+def test_bad_tfl_options(options, message):
+    with pytest.raises(ValueError, match=message):
+        TFLController(get_vehicle("car"), Circle(50.0), **options)
