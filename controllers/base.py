@@ -75,7 +75,13 @@ class Controller:
         return self.saturate(raw, singular, xi)
 
     def saturate(self, raw: float, singular: bool, xi: tuple[float, ...] = ()) -> ControlOutput:
-        """Clip ``raw`` to the actuator limit; NaN becomes 0 and is flagged singular."""
+        """Clip ``raw`` to the actuator limit; NaN becomes 0 and is flagged singular.
+
+        Where the law's input coefficient vanishes, ``raw`` is +-inf and ``u`` the limit.
+        Other singular states (outside the tube, past an open path's end, the state outside
+        its valid set) keep the clipped ``raw`` and are flagged, so that a simulator can end
+        the run with a reason rather than act on an undefined law.
+        """
         if math.isnan(raw):
             return ControlOutput(0.0, raw, True, True, xi)
         u = min(max(raw, -self.limit), self.limit)
