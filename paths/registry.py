@@ -145,17 +145,22 @@ def _suggest(name: str, choices) -> str:
     return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
 
 
-def parse_options(text: str, *, owner: str) -> dict[str, float]:
-    """``"radius=10,clockwise=1"`` -> ``{"radius": 10.0, "clockwise": 1.0}``."""
+def parse_options(text: str, *, owner: str, example: str = "radius=10") -> dict[str, float]:
+    """``"radius=10,clockwise=1"`` -> ``{"radius": 10.0, "clockwise": 1.0}``.
+
+    Raises:
+      PathError: an item is not ``key=value`` or its value is not a number; the message
+        names ``owner`` (what the options belong to) and shows ``example``.
+    """
     options: dict[str, float] = {}
     for item in filter(None, (part.strip() for part in text.split(","))):
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
-            raise PathError(f"path option {item!r} of {owner!r} is malformed: write key=value, e.g. radius=10")
+            raise PathError(f"{owner} option {item!r} is malformed: write key=value, e.g. {example}")
         try:
             options[key.strip()] = float(value)
         except ValueError:
-            raise PathError(f"path option {key.strip()!r} of {owner!r}: {value!r} is not a number") from None
+            raise PathError(f"{owner} option {key.strip()!r}: {value!r} is not a number") from None
     return options
 
 
@@ -177,7 +182,7 @@ def get_path(spec: str | Path, **options: float) -> Path:
     if isinstance(spec, Path):
         return spec
     base, option_text = _split_spec(spec.strip())
-    given = {**parse_options(option_text, owner=base), **options}
+    given = {**parse_options(option_text, owner=f"path {base!r}"), **options}
     if base not in NAMED and (base.lower().endswith(FILE_SUFFIXES) or FilePath(base).exists()):
         return _from_file(base, given)
     if base not in NAMED:

@@ -61,7 +61,7 @@ def test_model_export_is_loadable(capsys, tmp_path):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["run", "--param", "v"], "malformed: write NAME=VALUE"),
+        (["run", "--param", "v"], "malformed: write key=value, e.g. --param v=20"),
         (["run", "--param", "v=fast"], "'fast' is not a number"),
         (["run", "--param", "v=0"], "'v' = 0.0 is out of range"),
         (["run", "--param", "wheelbase=2"], "no parameter 'wheelbase'"),

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 from models import VEHICLES, ParameterError, build_mjspec, get_vehicle
 from paths import NAMED, PathError, get_path
+from paths.registry import parse_options
 from tflsim import __version__
 from tflsim.atomic import write_text_atomic
 from tflsim.steady_turn import steady_turn
@@ -26,13 +27,10 @@ def parse_params(items: Sequence[str]) -> dict[str, float]:
     """``["v=50", "l=15"]`` -> ``{"v": 50.0, "l": 15.0}``; raises :class:`UsageError`."""
     params: dict[str, float] = {}
     for item in items:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip():
-            raise UsageError(f"--param {item!r} is malformed: write NAME=VALUE, e.g. --param v=20")
         try:
-            params[name.strip()] = float(value)
-        except ValueError:
-            raise UsageError(f"--param {item!r}: {value!r} is not a number") from None
+            params.update(parse_options(item, owner="--param", example="--param v=20"))
+        except PathError as error:
+            raise UsageError(str(error)) from None
     return params
 
 
