@@ -1,0 +1,78 @@
+"""The closed-loop simulation loop: both backends, and runs that must end cleanly with a reason."""
+
+import numpy as np
+import pytest
+
+from controllers import make_controller
+from models import get_vehicle
+from paths import Circle
+from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+
+
+def test_car_with_tfl_converges_in_mujoco_and_in_the_ideal_model():
+    car = get_vehicle("car", v=20.0)
+    circle = Circle(100.0)
+    results = {}
+    for backend in ("mujoco", "ode"):
+        controller = make_controller("tfl", car, circle)
+        options = SimulationOptions(backend=backend, duration=20.0, control_period=0.002)
+        results[backend] = simulate(car, circle, controller, initial=InitialCondition(offset=1.0), options=options)
+    for backend, r in results.items():
+        assert r.status == "ok", (backend, r.reason)
+        # Thesis gains [6, 7, 8]: the slowest closed-loop roots decay as exp(-0.4 t).
+        assert abs(r.errors[0]) > 0.5 and np.abs(r.errors[r.times > 15.0]).max() < 0.02
+    # The two backends differ by the actuator-enforced constraints' slip only: centimetres.
+    assert np.abs(results["mujoco"].errors - results["ode"].errors).max() < 0.05
+    assert results["mujoco"].max_slip.max() > 0 and not results["ode"].max_slip.any()
+
+
+def test_started_on_gamma_star_the_ideal_model_stays_on_the_circle():
+    unicycle = get_vehicle("unicycle")
+    circle = Circle(5.0)
+    r = simulate(
+        unicycle,
+        circle,
+        make_controller("tfl", unicycle, circle),
+        options=SimulationOptions(backend="ode", control_period=0.01),
+    )
+    assert r.status == "ok" and r.reason == "completed 1 lap(s)"
+    assert np.abs(r.errors).max() < 1e-6
+    assert r.progress[-1] == pytest.approx(circle.length, abs=0.02)
+
+
+def test_start_outside_the_tube_is_refused():
+    unicycle = get_vehicle("unicycle")
+    with pytest.raises(ValueError, match="outside its tube"):
+        simulate(
+            unicycle, Circle(1.0), make_controller("tfl", unicycle, Circle(1.0)), initial=InitialCondition(offset=-1.5)
+        )
+
+
+def test_singular_controller_fails_the_run_with_a_reason():
+    unicycle = get_vehicle("unicycle")
+    circle = Circle(1.0)
+    controller = make_controller("tfl", unicycle, circle, implicit="polynomial")
+    r = simulate(
+        unicycle,
+        circle,
+        controller,
+        initial=InitialCondition(state=(0.5, 0.0, 0.0)),
+        options=SimulationOptions(backend="ode", duration=2.0),
+    )
+    assert r.status == "failed" and "singular" in r.reason
+
+
+def test_leaving_the_tube_fails_the_run():
+    # Heading straight out of the circle with too little yaw authority to turn back.
+    unicycle = get_vehicle("unicycle", v=1.0, u_max=0.05)
+    circle = Circle(2.0)
+    controller = make_controller("tfl", unicycle, circle)
+    r = simulate(
+        unicycle,
+        circle,
+        controller,
+        initial=InitialCondition(offset=-0.2, heading_offset=-1.5),
+        options=SimulationOptions(backend="ode", control_period=0.01, duration=60.0),
+    )
+    assert r.status == "failed" and ("tube" in r.reason or "singular" in r.reason), r.reason
+    assert r.saturated.any()
