@@ -15,22 +15,42 @@ def run(capsys, *argv):
     return code, out, err
 
 
-def test_default_job_runs_car_on_circle(capsys):
-    code, out, _ = run(capsys, "run", "--json")
+def test_default_job_is_the_car_on_indy_with_tfl(capsys):
+    code, out, _ = run(capsys, "run", "--duration", "2", "--json")
     assert code == 0
     summary = json.loads(out)
-    assert summary["vehicle"] == "car" and summary["radius_m"] == 100.0
-    assert summary["duration_s"] == pytest.approx(2 * math.pi * 100 / 50, abs=1e-3)
-    # One lap: back where it started, heading advanced by 2 pi.
-    final = summary["final_state"]
-    assert final["x1"] == pytest.approx(0.0, abs=0.05) and final["x2"] == pytest.approx(-100.0, abs=0.05)
-    assert final["x3"] == pytest.approx(2 * math.pi, abs=1e-3)
-    assert summary["max_radial_error_m"] < 0.05 and summary["max_slip_mps"] < 0.05
+    assert (summary["vehicle"], summary["path"], summary["controller"]) == ("car", "indy", "tfl")
+    assert summary["status"] == "ok" and summary["reason"] == "duration reached"
+    m = summary["metrics"]
+    for key in ("e_rms_m", "e_max_m", "t_converge_s", "invariance_error_m", "max_lateral_slip_mps", "steps_per_s"):
+        assert key in m
+    assert m["e_max_m"] < 0.1 and m["singular_steps"] == 0
 
 
-def test_no_arguments_means_run(capsys):
-    code, out, _ = run(capsys)
-    assert code == 0 and "car" in out and "x4" in out
+def test_options_without_a_command_mean_run(capsys):
+    code, out, _ = run(capsys, "--duration", "0.5", "--backend", "ode")
+    assert code == 0 and "car on indy with tfl (ode)" in out
+
+
+def test_a_failed_run_exits_1_with_its_reason(capsys):
+    code, out, _ = run(
+        capsys,
+        "run",
+        "unicycle",
+        "circle:radius=2",
+        "--param",
+        "u_max=0.05",
+        "--offset",
+        "-0.2",
+        "--heading-offset",
+        "-1.5",
+        "--backend",
+        "ode",
+        "--duration",
+        "60",
+        "--json",
+    )
+    assert code == 1 and json.loads(out)["status"] == "failed"
 
 
 def test_list_vehicles(capsys):
@@ -74,9 +94,9 @@ def test_bad_input_exits_2_with_one_line(capsys, argv, message):
     assert message in err and err.count("\n") == 1
 
 
-def test_radius_too_tight_fails_with_the_fix(capsys):
-    code, _, err = run(capsys, "run", "--radius", "2")
-    assert code == 1 and "use radius >" in err
+def test_unknown_controller_exits_2(capsys):
+    code, _, err = run(capsys, "run", "--controller", "pid")
+    assert code == 2 and "unknown controller 'pid'" in err
 
 
 @pytest.mark.parametrize("where", ["missing/car.xml", "a_file/car.xml"])

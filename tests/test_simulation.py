@@ -76,3 +76,27 @@ def test_leaving_the_tube_fails_the_run():
     )
     assert r.status == "failed" and ("tube" in r.reason or "singular" in r.reason), r.reason
     assert r.saturated.any()
+
+
+def test_metrics_of_a_run_against_hand_computed_values():
+    from tflsim.metrics import metrics, time_to_converge
+
+    t = np.array([0.1, 0.2, 0.3, 0.4])
+    assert time_to_converge(t, np.array([1.0, 0.5, 0.01, 0.02]), 0.05) == pytest.approx(0.3)
+    assert np.isnan(time_to_converge(t, np.array([1.0, 0.5, 0.01, 0.2]), 0.05))
+    unicycle = get_vehicle("unicycle")
+    circle = Circle(5.0)
+    r = simulate(
+        unicycle,
+        circle,
+        make_controller("tfl", unicycle, circle),
+        options=SimulationOptions(backend="ode", control_period=0.01, laps=1.0),
+    )
+    m = metrics(r, circle, started_on_path=True)
+    assert m["invariance_error_m"] < 1e-6 and m["e_max_m"] == m["invariance_error_m"]
+    assert m["completion"] == pytest.approx(1.0) and m["progress_m"] == pytest.approx(2 * np.pi * 5.0, abs=0.02)
+    assert m["lap_time_s"] == pytest.approx(2 * np.pi * 5.0 / 1.0, abs=0.02)  # v = 1 m/s
+    assert m["mean_speed_mps"] == pytest.approx(1.0, abs=1e-3)
+    assert m["heading_error_rms_rad"] < 1e-3
+    assert m["u_rms"] == pytest.approx(1.0 / 5.0, rel=1e-3)  # yaw rate v / R on the circle
+    assert m["saturated_steps"] == 0 and m["singular_steps"] == 0 and m["max_lateral_slip_mps"] == 0.0

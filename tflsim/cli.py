@@ -11,12 +11,12 @@ import json
 import sys
 from collections.abc import Sequence
 
+from controllers.registry import UnknownControllerError
 from models import VEHICLES, ParameterError, build_mjspec, get_vehicle
 from paths import NAMED, PathError, get_path
 from paths.registry import parse_options
 from tflsim import __version__
 from tflsim.atomic import write_text_atomic
-from tflsim.steady_turn import steady_turn
 
 
 class UsageError(Exception):
@@ -35,31 +35,58 @@ def parse_params(items: Sequence[str]) -> dict[str, float]:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    car = get_vehicle("car", **parse_params(args.param))
-    result = steady_turn(car, radius=args.radius, laps=args.laps)
-    final = result.states[-1]
+    from controllers import make_controller
+    from tflsim.metrics import metrics
+    from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+
+    vehicle = get_vehicle(args.vehicle, **parse_params(args.param))
+    path = get_path(args.path)
+    options = {} if args.gains is None else {"gains": [float(k) for k in args.gains.split(",")]}
+    if args.controller == "tfl" and vehicle.name == "trailer":
+        options.update(relative_degree=3, implicit="graph" if "graph" in path.implicit_kinds else "distance")
+    controller = make_controller(args.controller, vehicle, path, **options)
+    state = None if args.state is None else tuple(float(v) for v in args.state.split(","))
+    initial = InitialCondition(offset=args.offset, heading_offset=args.heading_offset, state=state)
+    run_options = SimulationOptions(
+        backend=args.backend, duration=args.duration, laps=args.laps, control_period=args.control_period
+    )
+    result = simulate(vehicle, path, controller, initial=initial, options=run_options)
+    on_path = state is None and args.offset == 0 and args.heading_offset == 0
+    values = metrics(result, path, started_on_path=on_path)
     summary = {
-        "vehicle": "car",
-        "job": "open-loop steady turn (closed-loop path following is not built yet)",
-        "params": dict(car.params),
-        "radius_m": result.radius_m,
-        "duration_s": float(result.times[-1]),
-        "final_state": dict(zip(car.spec.state_names, map(float, final))),
-        "max_radial_error_m": result.max_radial_error_m,
-        "max_slip_mps": result.max_slip_mps,
+        "vehicle": vehicle.name,
+        "path": path.name,
+        "controller": args.controller,
+        "params": dict(vehicle.params),
+        "backend": args.backend,
+        "status": result.status,
+        "reason": result.reason,
+        "metrics": values,
+        "rrd": None,
     }
     if args.json:
         print(json.dumps(summary))
-        return 0
-    print(
-        f"tflsim {__version__}: car (v = {car.v:g} m/s, l = {car.params['l']:g} m) on a circle of "
-        f"radius {result.radius_m:g} m, open loop, {result.times[-1]:.1f} s (MuJoCo)"
-    )
-    for state, value in zip(car.spec.states, final):
-        print(f"  {state.name} = {value:12.4f} {state.unit:5s} {state.description}")
-    print(f"  max radial error  {result.max_radial_error_m:.3e} m")
-    print(f"  max slip speed    {result.max_slip_mps:.3e} m/s ({result.max_slip_mps / abs(car.v):.1e} of v)")
-    return 0
+    else:
+        print(
+            f"tflsim {__version__}: {vehicle.name} on {path.name} with {args.controller} ({args.backend}): "
+            f"{result.status}, {result.reason}"
+        )
+        for key in (
+            "e_rms_m",
+            "e_max_m",
+            "t_converge_s",
+            "e_max_converged_m",
+            "invariance_error_m",
+            "completion",
+            "lap_time_s",
+            "u_rms",
+            "saturated_steps",
+            "singular_steps",
+            "max_lateral_slip_mps",
+            "steps_per_s",
+        ):
+            print(f"  {key:22s} {values[key]:.6g}")
+    return 0 if result.status == "ok" else 1
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -167,10 +194,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"tflsim {__version__}")
     sub = parser.add_subparsers(dest="command")
 
-    run = sub.add_parser("run", help="the default job: the car on a circle, open loop, in MuJoCo")
-    run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="car parameter")
-    run.add_argument("--radius", type=float, default=100.0, help="circle radius, m (default 100)")
-    run.add_argument("--laps", type=float, default=1.0, help="laps to simulate (default 1)")
+    run = sub.add_parser("run", help="simulate a vehicle following a path (default: the car on indy with TFL)")
+    run.add_argument("vehicle", nargs="?", default="car", help=f"one of {', '.join(VEHICLES)} (default car)")
+    run.add_argument("path", nargs="?", default="indy", help="a path spec or file (default indy)")
+    run.add_argument("--controller", default="tfl", help="tfl, pure-pursuit, stanley, lqr or tracking")
+    run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="vehicle parameter")
+    run.add_argument("--gains", metavar="K1,K2,...", help="TFL gains (default: the thesis's)")
+    run.add_argument("--offset", type=float, default=0.0, help="initial lateral offset, m (left +)")
+    run.add_argument("--heading-offset", type=float, default=0.0, help="initial heading offset, rad")
+    run.add_argument("--state", metavar="X1,X2,...", help="explicit initial state")
+    run.add_argument("--duration", type=float, help="simulated time, s (default: one lap / to the end)")
+    run.add_argument("--laps", type=float, default=1.0, help="laps of a closed path (default 1)")
+    run.add_argument("--backend", default="mujoco", choices=["mujoco", "ode"])
+    run.add_argument("--control-period", type=float, default=1e-3, help="s between control updates (default 1 ms)")
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.set_defaults(func=_cmd_run)
 
@@ -198,12 +234,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``tflsim`` console script; returns the exit code."""
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--version")):
+        argv = ["run", *argv]  # no command: the default job, with any options given
     args = parser.parse_args(argv)
-    if args.command is None:
-        args = parser.parse_args(["run", *(argv or [])])
     try:
         return args.func(args)
-    except (UsageError, ParameterError, PathError) as error:
+    except (UsageError, ParameterError, PathError, UnknownControllerError) as error:
         print(f"tflsim: error: {error}", file=sys.stderr)
         return 2
     except (ValueError, OSError) as error:

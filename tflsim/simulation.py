@@ -84,6 +84,8 @@ class Result:
       errors: (k,) signed cross-track error of the output point, m. progress: (k,) arc
       length travelled, m (unwrapped over laps). saturated, singular: (k,) bool.
       max_slip: (k,) largest constraint-servo velocity error, m/s (mujoco; zeros for ode).
+      output_points: (k, 2) the output point y = h(x), m. path_s: (k,) its closest point's arc
+      length, m. target_progress: the progress that completes the run, m.
       status: ``"ok"`` or ``"failed"``; reason: why the run ended.
       wall_time: s.
     """
@@ -96,6 +98,9 @@ class Result:
     saturated: np.ndarray
     singular: np.ndarray
     max_slip: np.ndarray
+    output_points: np.ndarray
+    path_s: np.ndarray
+    target_progress: float
     status: str
     reason: str
     wall_time: float
@@ -167,7 +172,8 @@ def simulate(
             ds = (ds + path.length / 2) % path.length - path.length / 2
         progress += ds
         s_last = s_now
-        rows.append((t, x.copy(), out.u, hint.distance, progress, out.saturated, out.singular, slip))
+        y = vehicle.output(x)
+        rows.append((t, x.copy(), out.u, hint.distance, progress, out.saturated, out.singular, slip, y, s_now))
         if abs(hint.distance) >= path.tube_radius:
             status, reason = "failed", f"left the path's tube (|e| = {abs(hint.distance):.3g} m) at t = {t:.3f} s"
             break
@@ -176,7 +182,7 @@ def simulate(
             break
     wall = time.perf_counter() - start
     if not rows:
-        rows.append((0.0, x.copy(), 0.0, hint.distance, 0.0, False, True, 0.0))
+        rows.append((0.0, x.copy(), 0.0, hint.distance, 0.0, False, True, 0.0, vehicle.output(x), hint.s))
     columns = list(zip(*rows))
     return Result(
         times=np.array(columns[0]),
@@ -187,6 +193,9 @@ def simulate(
         saturated=np.array(columns[5], dtype=bool),
         singular=np.array(columns[6], dtype=bool),
         max_slip=np.array(columns[7]),
+        output_points=np.array(columns[8]),
+        path_s=np.array(columns[9]),
+        target_progress=target_progress,
         status=status,
         reason=reason,
         wall_time=wall,
