@@ -16,7 +16,7 @@ def run(capsys, *argv):
 
 
 def test_default_job_is_the_car_on_indy_with_tfl(capsys):
-    code, out, _ = run(capsys, "run", "--duration", "2", "--json")
+    code, out, _ = run(capsys, "run", "--duration", "2", "--json", "--out", "")
     assert code == 0
     summary = json.loads(out)
     assert (summary["vehicle"], summary["path"], summary["controller"]) == ("car", "indy", "tfl")
@@ -27,8 +27,38 @@ def test_default_job_is_the_car_on_indy_with_tfl(capsys):
     assert m["e_max_m"] < 0.1 and m["singular_steps"] == 0
 
 
+def test_run_writes_a_recording_that_reads_back(capsys, tmp_path):
+    from tflsim.recording import read_series
+
+    out = tmp_path / "run.rrd"
+    code, stdout, _ = run(
+        capsys,
+        "run",
+        "unicycle",
+        "circle:radius=5",
+        "--backend",
+        "ode",
+        "--duration",
+        "2",
+        "--offset",
+        "0.2",
+        "--out",
+        str(out),
+        "--json",
+    )
+    assert code == 0 and json.loads(stdout)["rrd"] == str(out)
+    t, errors = read_series(out, "cross_track_error_m")
+    assert len(t) == 2000 and errors[0] == pytest.approx(0.2, abs=0.01)
+
+
+def test_unwritable_recording_path_exits_1(capsys, tmp_path):
+    code, _, err = run(capsys, "run", "--backend", "ode", "--duration", "0.2", "--out", str(tmp_path / "no" / "x.rrd"))
+    assert code == 1 and "failed" in err
+    assert not (tmp_path / "no").exists()
+
+
 def test_options_without_a_command_mean_run(capsys):
-    code, out, _ = run(capsys, "--duration", "0.5", "--backend", "ode")
+    code, out, _ = run(capsys, "--duration", "0.5", "--backend", "ode", "--out", "")
     assert code == 0 and "car on indy with tfl (ode)" in out
 
 
@@ -49,6 +79,8 @@ def test_a_failed_run_exits_1_with_its_reason(capsys):
         "--duration",
         "60",
         "--json",
+        "--out",
+        "",
     )
     assert code == 1 and json.loads(out)["status"] == "failed"
 
@@ -95,7 +127,7 @@ def test_bad_input_exits_2_with_one_line(capsys, argv, message):
 
 
 def test_unknown_controller_exits_2(capsys):
-    code, _, err = run(capsys, "run", "--controller", "pid")
+    code, _, err = run(capsys, "run", "--controller", "pid", "--out", "")
     assert code == 2 and "unknown controller 'pid'" in err
 
 

@@ -53,6 +53,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
     result = simulate(vehicle, path, controller, initial=initial, options=run_options)
     on_path = state is None and args.offset == 0 and args.heading_offset == 0
     values = metrics(result, path, started_on_path=on_path)
+    rrd = None
+    if args.out:
+        from tflsim.recording import write_recording
+
+        properties = {
+            "vehicle": vehicle.name,
+            "path": path.name,
+            "controller": args.controller,
+            "params": dict(vehicle.params),
+            "backend": args.backend,
+            "tflsim": __version__,
+            "status": result.status,
+            "reason": result.reason,
+        }
+        rrd = str(write_recording(result, path, args.out, properties=properties))
     summary = {
         "vehicle": vehicle.name,
         "path": path.name,
@@ -62,7 +77,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         "status": result.status,
         "reason": result.reason,
         "metrics": values,
-        "rrd": None,
+        "rrd": rrd,
     }
     if args.json:
         print(json.dumps(summary))
@@ -86,6 +101,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             "steps_per_s",
         ):
             print(f"  {key:22s} {values[key]:.6g}")
+        if rrd:
+            print(f"  recording              {rrd} (open with: rerun {rrd})")
     return 0 if result.status == "ok" else 1
 
 
@@ -207,6 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--laps", type=float, default=1.0, help="laps of a closed path (default 1)")
     run.add_argument("--backend", default="mujoco", choices=["mujoco", "ode"])
     run.add_argument("--control-period", type=float, default=1e-3, help="s between control updates (default 1 ms)")
+    run.add_argument("--out", default="tflsim-run.rrd", help="Rerun recording to write ('' for none)")
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.set_defaults(func=_cmd_run)
 
