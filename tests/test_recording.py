@@ -1,5 +1,10 @@
 """Recording a run to .rrd and reading it back: the series equal the in-memory result."""
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -32,6 +37,17 @@ def test_record_then_read_back_equals_the_result(run, tmp_path):
         t, values = read_series(out, name)
         assert np.allclose(t, result.times, atol=1e-9)
         assert np.array_equal(values, expected)
+
+
+def test_recording_passes_rerun_rrd_verify(run, tmp_path):
+    result, circle = run
+    out = write_recording(result, circle, tmp_path / "run.rrd", properties={"vehicle": "car"})
+    rerun = Path(sys.executable).parent / "rerun"
+    command = [str(rerun)] if rerun.exists() else [sys.executable, "-m", "rerun_cli"]
+    env = {**os.environ, "RERUN_TELEMETRY": "false"}
+    check = subprocess.run([*command, "rrd", "verify", str(out)], capture_output=True, text=True, env=env)
+    assert check.returncode == 0, check.stderr
+    assert "verified without error" in check.stdout + check.stderr
 
 
 def test_unwritable_output_leaves_nothing(run, tmp_path):

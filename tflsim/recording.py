@@ -59,6 +59,9 @@ def write_recording(
         rec.send_property("run", rr.AnyValues(**{k: str(v) for k, v in properties.items()}))
         rec.flush()
         rec.disconnect()
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)  # mkstemp's 0600 would surprise a user
         os.replace(temporary, target)
     except BaseException:
         FilePath(temporary).unlink(missing_ok=True)
