@@ -38,6 +38,7 @@ class TFLController(Controller):
     """
 
     name = "tfl"
+    is_tfl = True  # False on an instance built with an imposed relative degree that drops terms
 
     def __init__(
         self,

@@ -93,6 +93,14 @@ def test_list_vehicles(capsys):
     assert rows[1]["parameters"]["l"]["range"] == "(0, inf)"
 
 
+def test_list_controllers(capsys):
+    code, out, _ = run(capsys, "list", "controllers", "--json")
+    assert code == 0
+    rows = json.loads(out)
+    assert [r["name"] for r in rows] == ["tfl", "pure-pursuit", "stanley", "lqr", "tracking"]
+    assert [r["tfl"] for r in rows] == [True, False, False, False, False]
+
+
 def test_list_paths(capsys):
     code, out, _ = run(capsys, "list", "paths", "--json")
     assert code == 0

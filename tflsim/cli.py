@@ -107,6 +107,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
+    if args.what == "controllers":
+        from controllers import CONTROLLERS
+
+        rows = [
+            {"name": name, "tfl": cls.is_tfl, "summary": (cls.__doc__ or "").strip().splitlines()[0]}
+            for name, cls in CONTROLLERS.items()
+        ]
+        if args.json:
+            print(json.dumps(rows, indent=2))
+        else:
+            for row in rows:
+                print(f"{row['name']:14s} {row['summary']}")
+        return 0
     if args.what == "paths":
         named = [{"name": n, "description": p.description, "options": dict(p.options)} for n, p in NAMED.items()]
         if args.json:
@@ -229,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=_cmd_run)
 
     lst = sub.add_parser("list", help="list vehicles and their parameters, or the built-in paths")
-    lst.add_argument("what", nargs="?", default="vehicles", choices=["vehicles", "paths"])
+    lst.add_argument("what", nargs="?", default="vehicles", choices=["vehicles", "paths", "controllers"])
     lst.add_argument("--json", action="store_true")
     lst.set_defaults(func=_cmd_list)
 
