@@ -26,15 +26,17 @@ def test_car_with_tfl_converges_in_mujoco_and_in_the_ideal_model():
     assert results["mujoco"].max_slip.max() > 0 and not results["ode"].max_slip.any()
 
 
-def test_started_on_gamma_star_the_ideal_model_stays_on_the_circle():
+@pytest.fixture(scope="module")
+def unicycle_lap():
+    """One lap of the unicycle (v = 1 m/s) round a 5 m circle from Gamma*, ideal model."""
     unicycle = get_vehicle("unicycle")
     circle = Circle(5.0)
-    r = simulate(
-        unicycle,
-        circle,
-        make_controller("tfl", unicycle, circle),
-        options=SimulationOptions(backend="ode", control_period=0.01),
-    )
+    options = SimulationOptions(backend="ode", control_period=0.01, laps=1.0)
+    return simulate(unicycle, circle, make_controller("tfl", unicycle, circle), options=options), circle
+
+
+def test_started_on_gamma_star_the_ideal_model_stays_on_the_circle(unicycle_lap):
+    r, circle = unicycle_lap
     assert r.status == "ok" and r.reason == "completed 1 lap(s)"
     assert np.abs(r.errors).max() < 1e-6
     assert r.progress[-1] == pytest.approx(circle.length, abs=0.02)
@@ -78,20 +80,13 @@ def test_leaving_the_tube_fails_the_run():
     assert r.saturated.any()
 
 
-def test_metrics_of_a_run_against_hand_computed_values():
+def test_metrics_of_a_run_against_hand_computed_values(unicycle_lap):
     from tflsim.metrics import metrics, time_to_converge
 
     t = np.array([0.1, 0.2, 0.3, 0.4])
     assert time_to_converge(t, np.array([1.0, 0.5, 0.01, 0.02]), 0.05) == pytest.approx(0.3)
     assert np.isnan(time_to_converge(t, np.array([1.0, 0.5, 0.01, 0.2]), 0.05))
-    unicycle = get_vehicle("unicycle")
-    circle = Circle(5.0)
-    r = simulate(
-        unicycle,
-        circle,
-        make_controller("tfl", unicycle, circle),
-        options=SimulationOptions(backend="ode", control_period=0.01, laps=1.0),
-    )
+    r, circle = unicycle_lap
     m = metrics(r, circle, started_on_path=True)
     assert m["invariance_error_m"] < 1e-6 and m["e_max_m"] == m["invariance_error_m"]
     assert m["completion"] == pytest.approx(1.0) and m["progress_m"] == pytest.approx(2 * np.pi * 5.0, abs=0.02)

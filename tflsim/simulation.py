@@ -165,14 +165,14 @@ def simulate(
         if not np.all(np.isfinite(x)) or warned:
             status, reason = "failed", f"simulation diverged at t = {t:.3f} s" + (" (MuJoCo warning)" if warned else "")
             break
-        hint = path.project(vehicle.output(x), hint=hint)
+        y = vehicle.output(x)  # once per step: the projection and the record share it
+        hint = path.project(y, hint=hint)
         s_now = hint.s
         ds = s_now - s_last
         if path.closed:
             ds = (ds + path.length / 2) % path.length - path.length / 2
         progress += ds
         s_last = s_now
-        y = vehicle.output(x)
         rows.append((t, x.copy(), out.u, hint.distance, progress, out.saturated, out.singular, slip, y, s_now))
         if abs(hint.distance) >= path.tube_radius:
             status, reason = "failed", f"left the path's tube (|e| = {abs(hint.distance):.3g} m) at t = {t:.3f} s"
