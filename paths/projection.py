@@ -187,6 +187,8 @@ def bracketed_minimum(path: Path, y1: float, y2: float, lo: float, hi: float, u:
         values = [distance_slope(float(v))[2] for v in grid]
         j = int(np.argmin(values))
         lo, u, hi = float(grid[max(j - 1, 0)]), float(grid[j]), float(grid[min(j + 1, 64)])
+    g_u, _, d_u = distance_slope(u)  # at the (possibly zoomed) u, not the one before
+    _, _, dx, dy, *_ = path._eval2_at(u)
     if abs(g_u) <= 1e-12 * math.hypot(dx, dy) * (1.0 + math.sqrt(d_u)):
         # A round-off-level slope (y on the normal here, e.g. beyond the centre of
         # curvature): which side falls is unknown, so search both.

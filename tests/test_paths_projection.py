@@ -104,6 +104,19 @@ def test_tube_radius_sees_a_narrow_waist():
         assert loop.project(y, hint=hint).distance == pytest.approx(loop.project(y).distance, abs=1e-9)
 
 
+def test_point_just_past_the_start_of_an_open_path():
+    """Regression (found by hypothesis in CI): the cold search's zoom at an open end used the
+    slope from before its last zoom and stopped 9e-6 m short of the foot point."""
+    n = 31
+    heading = np.concatenate([[0.0], np.cumsum(np.r_[0.0, 0.3 * np.sin(np.arange(n - 2))])])
+    points = np.concatenate([[[0, 0]], np.cumsum(100.0 * np.c_[np.cos(heading), np.sin(heading)], axis=0)])
+    path = spline_through(points, closed=False)
+    y = np.array([0.001, 0.0])
+    p = path.project(y)
+    assert abs(np.hypot(*(np.array(p.point) - y)) - brute_force_distance(path, y)) < 1e-9
+    assert abs(abs(p.distance) - np.hypot(*(np.array(p.point) - y))) < 1e-12
+
+
 def test_sign_convention_left_positive():
     circle = Circle(10.0)  # counter-clockwise: the inside is on the left
     assert circle.project(np.array([3.0, 4.0])).distance == pytest.approx(5.0)
