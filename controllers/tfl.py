@@ -6,7 +6,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-import sympy as sp
 
 from controllers.base import Controller
 from controllers.gains import check_hurwitz, gains_from_poles
@@ -68,8 +67,6 @@ class TFLController(Controller):
         self.singular_tolerance = singular_tolerance
         self.is_tfl = not self.law.approximate
         self._params = list(vehicle.params.values())
-        sym = vehicle.symbolic()
-        self._output = sp.lambdify([list(sym.x), list(sym.params.values())], list(sym.h), modules="math")
         self._lower, self._upper = vehicle.state_bounds()
         self._jet_length = len(self.law.args[2])
         super().__init__(vehicle, path)
@@ -98,7 +95,7 @@ class TFLController(Controller):
 
     def transverse(self, x: np.ndarray) -> tuple[tuple[float, ...], float, float, bool]:
         """``(xi, L_f^r alpha, L_g L_f^(r-1) alpha, valid)`` at state ``x``."""
-        y = self._output(list(x), self._params)
+        y = self.vehicle.output(x)
         jet, valid, _, projection = self.path.jet(y, kind=self.implicit_kind, hint=self._hint)
         if projection is not None:
             self._hint = projection

@@ -196,6 +196,13 @@ def _lambdified(spec: VehicleSpec) -> Callable[..., Any]:
     return sp.lambdify(args, [sym.f, sym.g, sym.h], modules="numpy", cse=True)
 
 
+@functools.cache
+def _lambdified_output(spec: VehicleSpec) -> Callable[..., Any]:
+    sym = spec.symbolic()
+    # Scalar math: the output is evaluated once per control step, where numpy's overhead dominates.
+    return sp.lambdify((list(sym.x), list(sym.params.values())), list(sym.h), modules="math")
+
+
 @dataclass(frozen=True)
 class Vehicle:
     """A vehicle spec with validated parameter values (SI units)."""
@@ -269,4 +276,4 @@ class Vehicle:
 
     def output(self, x: np.ndarray) -> np.ndarray:
         """``y = h(x)``, shape (2,), metres."""
-        return self.fgh(x)[2]
+        return np.array(_lambdified_output(self.spec)(list(x), list(self.params.values())))

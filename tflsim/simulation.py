@@ -136,6 +136,7 @@ def simulate(
     if options.backend == "mujoco":
         physics = VehiclePhysics.build(vehicle, options=options.physics)
         data = physics.make_data(x)
+        warnings = data.warning.number  # a live view; iterating data.warning costs ~60 us
         substeps = max(1, round(period / dt_physics))
     else:
         substeps = max(1, math.ceil(period / options.ode_step))
@@ -156,7 +157,7 @@ def simulate(
                 mujoco.mj_step(physics.model, data)
             slip = float(np.max(np.abs(physics.constraint_error(data))))
             x = physics.state(data)
-            warned = any(w.number for w in data.warning)
+            warned = bool(warnings.any())
         else:
             for _ in range(substeps):
                 x = rk4_step(vehicle, x, out.u, period / substeps)
