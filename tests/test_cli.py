@@ -28,7 +28,7 @@ def test_default_job_is_the_car_on_indy_with_tfl(capsys):
 
 
 def test_run_writes_a_recording_that_reads_back(capsys, tmp_path):
-    from tflsim.recording import read_series
+    from tflsim.recording import read_recording
 
     out = tmp_path / "run.rrd"
     code, stdout, _ = run(
@@ -47,8 +47,9 @@ def test_run_writes_a_recording_that_reads_back(capsys, tmp_path):
         "--json",
     )
     assert code == 0 and json.loads(stdout)["rrd"] == str(out)
-    t, errors = read_series(out, "cross_track_error_m")
-    assert len(t) == 2000 and errors[0] == pytest.approx(0.2, abs=0.01)
+    recorded = read_recording(out)
+    assert len(recorded.result.times) == 2001 and recorded.result.errors[0] == pytest.approx(0.2, abs=0.01)
+    assert recorded.properties["vehicle"] == "unicycle" and recorded.properties["controller"] == "tfl"
 
 
 def test_unwritable_recording_path_exits_1(capsys, tmp_path):

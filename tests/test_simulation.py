@@ -87,7 +87,8 @@ def test_metrics_of_a_run_against_hand_computed_values(unicycle_lap):
     assert time_to_converge(t, np.array([1.0, 0.5, 0.01, 0.02]), 0.05) == pytest.approx(0.3)
     assert np.isnan(time_to_converge(t, np.array([1.0, 0.5, 0.01, 0.2]), 0.05))
     r, circle = unicycle_lap
-    m = metrics(r, circle, started_on_path=True)
+    m = metrics(r)
+    assert circle.closed
     assert m["invariance_error_m"] < 1e-6 and m["e_max_m"] == m["invariance_error_m"]
     assert m["completion"] == pytest.approx(1.0) and m["progress_m"] == pytest.approx(2 * np.pi * 5.0, abs=0.02)
     assert m["lap_time_s"] == pytest.approx(2 * np.pi * 5.0 / 1.0, abs=0.02)  # v = 1 m/s

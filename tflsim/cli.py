@@ -7,9 +7,10 @@ line on stderr naming the problem and the fix.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 from controllers.registry import UnknownControllerError
 from models import VEHICLES, ParameterError, build_mjspec, get_vehicle
@@ -50,9 +51,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     run_options = SimulationOptions(
         backend=args.backend, duration=args.duration, laps=args.laps, control_period=args.control_period
     )
-    result = simulate(vehicle, path, controller, initial=initial, options=run_options)
-    on_path = state is None and args.offset == 0 and args.heading_offset == 0
-    values = metrics(result, path, started_on_path=on_path)
+    with _progress_bar(enabled=not args.json and sys.stderr.isatty(), label=f"{vehicle.name} on {path.name}") as bar:
+        result = simulate(vehicle, path, controller, initial=initial, options=run_options, on_progress=bar)
+    values = metrics(result)
     rrd = None
     if args.out:
         from tflsim.recording import write_recording
@@ -62,12 +63,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
             "path": path.name,
             "controller": args.controller,
             "params": dict(vehicle.params),
+            "gains": list(getattr(controller, "gains", ())) or "n/a",
+            "input": f"{vehicle.spec.input.name} [{vehicle.spec.input.unit}]",
             "backend": args.backend,
+            "control_period_s": args.control_period,
+            "initial": f"offset {args.offset} m, heading offset {args.heading_offset} rad, state {args.state}",
+            "seed": "none (a run is deterministic)",
             "tflsim": __version__,
-            "status": result.status,
-            "reason": result.reason,
         }
-        rrd = str(write_recording(result, path, args.out, properties=properties))
+        rrd = str(write_recording(result, path, args.out, vehicle=vehicle, properties=properties))
     summary = {
         "vehicle": vehicle.name,
         "path": path.name,
@@ -86,24 +90,86 @@ def _cmd_run(args: argparse.Namespace) -> int:
             f"tflsim {__version__}: {vehicle.name} on {path.name} with {args.controller} ({args.backend}): "
             f"{result.status}, {result.reason}"
         )
-        for key in (
-            "e_rms_m",
-            "e_max_m",
-            "t_converge_s",
-            "e_max_converged_m",
-            "invariance_error_m",
-            "completion",
-            "lap_time_s",
-            "u_rms",
-            "saturated_steps",
-            "singular_steps",
-            "max_lateral_slip_mps",
-            "steps_per_s",
-        ):
-            print(f"  {key:22s} {values[key]:.6g}")
+        _print_metrics(values)
         if rrd:
             print(f"  recording              {rrd} (open with: rerun {rrd})")
     return 0 if result.status == "ok" else 1
+
+
+@contextlib.contextmanager
+def _progress_bar(*, enabled: bool, label: str) -> Iterator[Callable[[float], None] | None]:
+    """A terminal progress bar fed with fractions done (None when disabled: piped or --json)."""
+    if not enabled:
+        yield None
+        return
+    from tqdm import tqdm
+
+    with tqdm(
+        total=1000,
+        desc=label,
+        unit="",
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+        file=sys.stderr,
+        leave=False,
+    ) as bar:
+
+        def update(fraction: float) -> None:
+            bar.update(round(fraction * 1000) - bar.n)
+
+        yield update
+
+
+def _print_metrics(values: dict[str, float]) -> None:
+    for key in (
+        "e_rms_m",
+        "e_max_m",
+        "t_converge_s",
+        "e_max_converged_m",
+        "invariance_error_m",
+        "completion",
+        "lap_time_s",
+        "u_rms",
+        "saturated_steps",
+        "singular_steps",
+        "max_lateral_slip_mps",
+        "steps_per_s",
+    ):
+        print(f"  {key:22s} {values[key]:.6g}")
+
+
+def _cmd_play(args: argparse.Namespace) -> int:
+    from tflsim.playback import plot_recording, summarize
+    from tflsim.viewer import LOOPBACK, WebViewer, has_display, open_native
+
+    summary = summarize(args.file)  # also validates the file before any viewer starts
+    headless = not (args.summary or args.json or args.plot or args.web) and not has_display()
+    if args.json:
+        print(json.dumps(summary))
+    elif args.summary or headless:
+        run = " ".join(str(summary[k]) for k in ("vehicle", "path", "controller", "backend") if k in summary)
+        print(f"{args.file}: {run}: {summary['status']}, {summary['reason']} (metrics recomputed from the recording)")
+        _print_metrics(summary["metrics"])
+        if headless:
+            print("  (no display here: `--web` serves the viewer on localhost, `--plot FILE.png` draws a figure)")
+    if args.plot:
+        print(f"wrote {plot_recording(args.file, args.plot)}", file=sys.stderr if args.json else sys.stdout)
+    if args.web:
+        if args.bind != LOOPBACK:
+            print(f"tflsim play: warning: serving on {args.bind}, reachable from other machines", file=sys.stderr)
+        with WebViewer(args.file, port=args.port, bind=args.bind) as viewer:
+            print(f"Rerun web viewer: {viewer.url}", file=sys.stderr if args.json else sys.stdout, flush=True)
+            ports = f"-L {viewer.port}:localhost:{viewer.port} -L {viewer.grpc_port}:localhost:{viewer.grpc_port}"
+            out = sys.stderr if args.json else sys.stdout
+            print(f"  over SSH: ssh {ports} HOST, then open the URL on your machine", file=out, flush=True)
+            if args.open:
+                import webbrowser
+
+                webbrowser.open(viewer.url)
+            with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C ends serving, then the server stops
+                viewer.wait(args.timeout)
+    elif not (args.summary or args.json or args.plot or headless):
+        return open_native(args.file)
+    return 0
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -241,6 +307,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.set_defaults(func=_cmd_run)
 
+    play = sub.add_parser("play", help="watch a recording, or summarise or plot it headless")
+    play.add_argument("file", help="a .rrd written by `tflsim run`")
+    play.add_argument("--summary", action="store_true", help="print the metrics recomputed from the recording")
+    play.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    play.add_argument("--plot", metavar="PNG", help="draw the trajectory over the path and the error over time")
+    play.add_argument("--web", action="store_true", help="serve the web viewer (no display needed)")
+    play.add_argument("--port", type=int, help="web viewer port (default 9090, or a free one if taken)")
+    play.add_argument("--bind", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this machine only)")
+    play.add_argument("--open", action="store_true", help="open the web viewer in a browser")
+    play.add_argument("--timeout", type=float, help="stop serving after this many seconds (default: Ctrl-C)")
+    play.set_defaults(func=_cmd_play)
+
     lst = sub.add_parser("list", help="list vehicles and their parameters, or the built-in paths")
     lst.add_argument("what", nargs="?", default="vehicles", choices=["vehicles", "paths", "controllers"])
     lst.add_argument("--json", action="store_true")
@@ -274,7 +352,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ParameterError, PathError, UnknownControllerError) as error:
         print(f"tflsim: error: {error}", file=sys.stderr)
         return 2
-    except (ValueError, OSError) as error:
+    except (ValueError, OSError, RuntimeError) as error:
         print(f"tflsim {args.command}: failed: {error}", file=sys.stderr)
         return 1
 

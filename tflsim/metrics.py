@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 
-from paths import Path
 from tflsim.simulation import Result
 
 
@@ -20,38 +19,28 @@ def time_to_converge(times: np.ndarray, errors: np.ndarray, tolerance: float) ->
     return float(times[above[-1] + 1])
 
 
-def metrics(result: Result, path: Path, *, tolerance: float = 0.05, started_on_path: bool = False) -> dict[str, float]:
-    """Metrics of ``result`` on ``path``.
+def metrics(result: Result, *, tolerance: float = 0.05) -> dict[str, float]:
+    """Metrics of ``result`` (computed from its series alone, so a recording read back gives the same).
 
     Args:
       tolerance: cross-track error (m) that counts as converged.
-      started_on_path: the run started on Gamma*; then ``invariance_error_m`` is its largest error.
 
     Returns:
-      ``e_rms_m``, ``e_mean_m``, ``e_max_m`` over the run and ``*_converged_m`` after convergence;
-      ``t_converge_s``; ``final_error_m``; ``invariance_error_m`` (nan unless started on the path);
-      ``progress_m``; ``completion`` (fraction of the path or of the requested laps' length);
-      ``lap_time_s`` (closed paths, nan if no lap); ``mean_speed_mps`` along the path;
-      ``heading_error_rms_rad`` (direction of the output's motion against the path tangent);
-      ``u_rms``; ``saturated_steps``; ``singular_steps``; ``max_lateral_slip_mps``; ``steps_per_s``.
+      ``e_rms_m``, ``e_mean_m`` (mean |e|), ``e_max_m`` over the run and ``e_rms_converged_m``,
+      ``e_max_converged_m`` after convergence; ``t_converge_s``; ``final_error_m``;
+      ``invariance_error_m`` (largest |e| of a run started on Gamma*, else nan); ``progress_m``;
+      ``completion`` (fraction of the path, or of the requested laps' length); ``lap_time_s``
+      (closed paths; nan before a lap); ``mean_speed_mps`` along the path; ``heading_error_rms_rad``;
+      ``u_rms``; ``saturated_steps``; ``singular_steps``; ``max_lateral_slip_mps``; ``steps_per_s``
+      (control steps per wall-clock second).
     """
     t, e = result.times, result.errors
     t_conv = time_to_converge(t, e, tolerance)
     after = e[t >= t_conv] if math.isfinite(t_conv) else np.array([math.nan])
     progress = float(result.progress[-1])
     lap_time = math.nan
-    if path.closed and progress >= path.length:
-        lap_time = float(t[np.argmax(result.progress >= path.length)])
-    # Direction of the output point's motion from successive samples, against the tangent there.
-    heading_rms = math.nan
-    if len(t) > 2:
-        outputs = np.array(result.output_points)
-        motion = np.diff(outputs, axis=0)
-        s = np.mod(result.path_s[1:], path.length) if path.closed else result.path_s[1:]
-        tangent = path.frenet(s)["T"]
-        cross = motion[:, 0] * tangent[:, 1] - motion[:, 1] * tangent[:, 0]
-        dot = np.einsum("ij,ij->i", motion, tangent)
-        heading_rms = float(np.sqrt(np.mean(np.arctan2(cross, dot) ** 2)))
+    if result.path_closed and progress >= result.path_length:
+        lap_time = float(t[np.argmax(result.progress >= result.path_length)])
     duration = float(t[-1]) if len(t) else 0.0
     return {
         "e_rms_m": float(np.sqrt(np.mean(e**2))),
@@ -61,12 +50,12 @@ def metrics(result: Result, path: Path, *, tolerance: float = 0.05, started_on_p
         "e_max_converged_m": float(np.max(np.abs(after))),
         "t_converge_s": t_conv,
         "final_error_m": float(e[-1]),
-        "invariance_error_m": float(np.max(np.abs(e))) if started_on_path else math.nan,
+        "invariance_error_m": float(np.max(np.abs(e))) if result.started_on_path else math.nan,
         "progress_m": progress,
         "completion": min(1.0, progress / result.target_progress) if result.target_progress > 0 else math.nan,
         "lap_time_s": lap_time,
         "mean_speed_mps": progress / duration if duration > 0 else math.nan,
-        "heading_error_rms_rad": heading_rms,
+        "heading_error_rms_rad": float(np.sqrt(np.mean(result.heading_errors**2))),
         "u_rms": float(np.sqrt(np.mean(result.inputs**2))),
         "saturated_steps": int(np.sum(result.saturated)),
         "singular_steps": int(np.sum(result.singular)),

@@ -1,92 +1,300 @@
 """Rerun ``.rrd`` recordings of runs, written column-wise and atomically, and read back.
 
-One ``send_columns`` call per series (one ``rr.log`` per step would cost ~40 us each).
-The file is written under a temporary name and renamed on success, so an
-interrupted run never leaves a truncated ``.rrd`` under the final name.
+Layout (entity paths; ``sim_time`` is the timeline):
+
+==========================  ======================================================
+``world/path``              the path, static
+``world/vehicle``           top-view outline of every vehicle geom (pose rate)
+``world/trail/<k>``         the output point's trail, in segments (pose rate)
+``world/output``            the output point now (pose rate)
+``plots/cross_track_error`` signed cross-track error, m (every control step)
+``plots/input``             u, the vehicle's input unit
+``plots/speed``             output point speed, m/s
+``plots/heading_error``     rad
+``plots/transverse``        xi_1 .. xi_r of TFL laws
+``data/columns``            every other series of the result (names in the properties)
+==========================  ======================================================
+
+Every series is sent in one ``send_columns`` call (one ``rr.log`` per step costs
+~40 us). The file is written under a temporary name and renamed on success, so an
+interrupted run never leaves a truncated ``.rrd`` under the final name. The result's
+outcome and sizes are recording properties, so :func:`read_recording` rebuilds the
+:class:`~tflsim.simulation.Result` and its metrics exactly (times to the timeline's 1 ns).
 """
 
 from __future__ import annotations
 
+import json
 import os
-import tempfile
 import uuid
+import warnings
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path as FilePath
 
 import numpy as np
 import rerun as rr
+import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
+from models import Vehicle, VehiclePhysics
 from paths import Path
+from tflsim.atomic import atomic_output
+from tflsim.outline import vehicle_outlines
 from tflsim.simulation import Result
 
+#: Bumped when the layout changes; :func:`read_recording` refuses other versions.
+FORMAT_VERSION = 1
+APPLICATION_ID = "tflsim"
 TIMELINE = "sim_time"
-#: Entity paths of the recorded series.
-SERIES = {
-    "cross_track_error_m": "plots/cross_track_error",
-    "input": "plots/input",
-    "progress_m": "plots/progress",
+#: Result field -> plotted entity.
+PLOTS = {
+    "errors": "plots/cross_track_error",
+    "inputs": "plots/input",
+    "speeds": "plots/speed",
+    "heading_errors": "plots/heading_error",
 }
+TRANSVERSE = "plots/transverse"
+COLUMNS = "data/columns"
+#: Result fields (1-D) packed into :data:`COLUMNS`, before the state and output point.
+_PACKED = ("progress", "path_s", "max_slip", "saturated", "singular")
+_TRAIL_SEGMENT = 200  # samples per trail segment: O(N * segment) points, not O(N^2)
+
+
+def blueprint() -> rrb.Blueprint:
+    """The default layout: the top view beside the error, input, transverse and speed plots."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial2DView(name="Top view", origin="/world"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(name="Cross-track error (m)", origin="/plots/cross_track_error"),
+                rrb.TimeSeriesView(name="Input u", origin="/plots/input"),
+                rrb.TimeSeriesView(name="Transverse coordinates", origin="/plots/transverse"),
+                rrb.TimeSeriesView(name="Speed (m/s)", origin="/plots/speed"),
+            ),
+            column_shares=[3, 2],
+        ),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed"),
+    )
+
+
+def _pose_rows(times: np.ndarray, period: float) -> np.ndarray:
+    """Indices of the samples drawn in the top view: about one per ``period`` s, and the last."""
+    if len(times) < 2 or period <= 0:
+        return np.arange(len(times))
+    stride = max(1, round(period / float(times[1] - times[0])))
+    rows = np.arange(0, len(times), stride)
+    return rows if rows[-1] == len(times) - 1 else np.r_[rows, len(times) - 1]
+
+
+def _send_top_view(rec: rr.RecordingStream, result: Result, vehicle: Vehicle, rows: np.ndarray) -> None:
+    times = rr.TimeColumn(TIMELINE, duration=result.times[rows])
+    outlines = vehicle_outlines(VehiclePhysics.build(vehicle), result.states[rows])
+    strips = [outline[k] for k in range(len(rows)) for outline in outlines]
+    rr.send_columns(
+        "world/vehicle",
+        indexes=[times],
+        columns=rr.LineStrips2D.columns(strips=strips).partition(lengths=[len(outlines)] * len(rows)),
+        recording=rec,
+    )
+    points = result.output_points[rows]
+    rr.send_columns("world/output", indexes=[times], columns=rr.Points2D.columns(positions=points), recording=rec)
+    # Each trail segment grows row by row, then stays (latest-at): scrubbing back shows the trail so far.
+    for segment, first in enumerate(range(0, len(rows), _TRAIL_SEGMENT)):
+        last = min(first + _TRAIL_SEGMENT, len(rows) - 1)
+        pieces = [points[max(first - 1, 0) : k + 1] for k in range(first, last + 1)]
+        rr.send_columns(
+            f"world/trail/{segment}",
+            indexes=[rr.TimeColumn(TIMELINE, duration=result.times[rows[first : last + 1]])],
+            columns=rr.LineStrips2D.columns(strips=pieces).partition(lengths=[1] * len(pieces)),
+            recording=rec,
+        )
+
+
+def _packed_columns(result: Result, vehicle: Vehicle) -> tuple[list[str], np.ndarray]:
+    names = [*_PACKED, *(f"state.{s}" for s in vehicle.spec.state_names), "output.x", "output.y"]
+    values = np.column_stack(
+        [*(getattr(result, f).astype(float) for f in _PACKED), result.states, result.output_points]
+    )
+    return names, values
 
 
 def write_recording(
-    result: Result, path: Path, out: str | os.PathLike[str], *, properties: Mapping[str, object]
+    result: Result,
+    path: Path,
+    out: str | os.PathLike[str],
+    *,
+    vehicle: Vehicle,
+    properties: Mapping[str, object],
+    pose_period: float = 0.05,
 ) -> FilePath:
-    """Write ``result`` (and the static path) to ``out`` (``.rrd``); returns the final path.
+    """Write ``result`` of ``vehicle`` on ``path`` to ``out`` (``.rrd``); returns the final path.
+
+    Args:
+      properties: run metadata shown in the viewer (vehicle, path, controller, gains, ...); values
+        are stored as text.
+      pose_period: s between the vehicle outlines drawn in the top view (the plots keep every step).
 
     Raises:
       OSError: the output directory is missing or not writable (nothing is left behind).
     """
-    target = FilePath(out)
-    fd, temporary = tempfile.mkstemp(
-        dir=target.parent if str(target.parent) else ".", prefix=f".{target.name}.", suffix=".tmp"
-    )
-    os.close(fd)
+    with atomic_output(out) as temporary:
+        rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
+        try:
+            rec.save(str(temporary), default_blueprint=blueprint())
+            rec.log("world/path", rr.LineStrips2D([path.polyline()], colors=[[90, 90, 90]]), static=True)
+            _send_top_view(rec, result, vehicle, _pose_rows(result.times, pose_period))
+            times = rr.TimeColumn(TIMELINE, duration=result.times)
+            for field, entity in PLOTS.items():
+                values = getattr(result, field).astype(float)
+                rr.send_columns(entity, indexes=[times], columns=rr.Scalars.columns(scalars=values), recording=rec)
+            width = result.xi.shape[1]
+            if width:
+                names = [f"xi_{i + 1}" for i in range(width)]
+                rec.log(TRANSVERSE, rr.SeriesLines(names=names), static=True)
+                columns = rr.Scalars.columns(scalars=result.xi.reshape(-1)).partition(
+                    lengths=[width] * len(result.times)
+                )
+                rr.send_columns(TRANSVERSE, indexes=[times], columns=columns, recording=rec)
+            names, packed = _packed_columns(result, vehicle)
+            columns = rr.Scalars.columns(scalars=packed.reshape(-1)).partition(lengths=[packed.shape[1]] * len(packed))
+            rr.send_columns(COLUMNS, indexes=[times], columns=columns, recording=rec)
+            outcome = {
+                "format": FORMAT_VERSION,
+                "rows": len(result.times),
+                "columns": names,
+                "xi_width": width,
+                "n": result.states.shape[1],
+                "target_progress": result.target_progress,
+                "path_length": result.path_length,
+                "path_closed": result.path_closed,
+                "started_on_path": result.started_on_path,
+                "status": result.status,
+                "reason": result.reason,
+                "wall_time": result.wall_time,
+            }
+            if properties:
+                rec.send_property("run", rr.AnyValues(**{k: str(v) for k, v in properties.items()}))
+            # Last, so a file cut short lacks it and is refused rather than read as a shorter run.
+            rec.send_property("tflsim", rr.AnyValues(format=FORMAT_VERSION, result=json.dumps(outcome)))
+            rec.flush()
+        finally:
+            rec.disconnect()  # also on an interruption: the stream lets go of the temporary file
+    return FilePath(out)
+
+
+@dataclass(frozen=True)
+class Recording:
+    """A recording read back: the run's result and its properties (``run``: text values)."""
+
+    result: Result
+    properties: dict[str, str]
+
+
+class RecordingError(ValueError):
+    """The file is not a complete tflsim recording of a format this version reads."""
+
+
+def _entities(rrd: str | os.PathLike[str]) -> dict[str, list]:
+    if not FilePath(rrd).is_file():
+        raise RecordingError(f"{rrd}: no such file; give the .rrd written by `tflsim run --out`")
     try:
-        rec = rr.RecordingStream("tflsim", recording_id=str(uuid.uuid4()))
-        rec.save(temporary)
-        rec.log("world/path", rr.LineStrips2D([path.polyline()]), static=True)
-        times = rr.TimeColumn(TIMELINE, duration=result.times)
-        rr.send_columns(
-            "world/vehicle", indexes=[times], columns=rr.Points2D.columns(positions=result.output_points), recording=rec
-        )
-        for name, values in (
-            ("cross_track_error_m", result.errors),
-            ("input", result.inputs),
-            ("progress_m", result.progress),
-        ):
-            rr.send_columns(SERIES[name], indexes=[times], columns=rr.Scalars.columns(scalars=values), recording=rec)
-        rec.send_property("run", rr.AnyValues(**{k: str(v) for k, v in properties.items()}))
-        rec.flush()
-        rec.disconnect()
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)  # mkstemp's 0600 would surprise a user
-        os.replace(temporary, target)
-    except BaseException:
-        FilePath(temporary).unlink(missing_ok=True)
-        raise
-    return target
+        chunks: dict[str, list] = {}
+        with warnings.catch_warnings():  # rerun warns of a missing footer; the checks below say more
+            warnings.simplefilter("ignore")
+            for chunk in RrdReader(str(rrd)).stream():
+                chunks.setdefault(chunk.entity_path, []).append(chunk.to_record_batch())
+    except Exception as error:  # rerun raises its own types for unreadable files
+        raise RecordingError(f"{rrd}: not a readable .rrd recording ({error})") from None
+    return chunks
 
 
-def read_series(rrd: str | os.PathLike[str], name: str) -> tuple[np.ndarray, np.ndarray]:
-    """(times (k,) s, values (k,)) of series ``name`` (a key of :data:`SERIES`) from a recording.
+def _series(batches: list, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """(times (k,) s, values (k, width)) of one entity's Scalars, sorted by time."""
+    batches = [b for b in batches if TIMELINE in b.schema.names and "Scalars:scalars" in b.schema.names]
+    times = np.concatenate([np.asarray(b.column(TIMELINE).cast("int64")) for b in batches]) / 1e9
+    values = np.concatenate(
+        [np.asarray(b.column("Scalars:scalars").flatten(), dtype=float).reshape(-1, width) for b in batches]
+    )
+    order = np.argsort(times, kind="stable")
+    return times[order], values[order]
+
+
+def _property(batches: list, name: str) -> object:
+    batch = batches[-1]
+    return batch.column(name).to_pylist()[0][0] if name in batch.schema.names else None
+
+
+def read_recording(rrd: str | os.PathLike[str]) -> Recording:
+    """Read a recording written by :func:`write_recording`.
 
     Raises:
-      ValueError: not a tflsim recording, or the series is missing.
+      RecordingError: missing or unreadable file, not a tflsim recording, another format
+        version, or a file cut short.
     """
-    entity = "/" + SERIES[name]
-    try:
-        chunks = [c for c in RrdReader(str(rrd)).stream() if c.entity_path == entity]
-    except Exception as error:  # rerun raises its own types for unreadable files
-        raise ValueError(f"{rrd}: not a readable .rrd recording ({error})") from None
-    if not chunks:
-        raise ValueError(f"{rrd}: no series {name!r}; is it a tflsim recording?")
-    times, values = [], []
-    for chunk in chunks:
-        batch = chunk.to_record_batch()
-        times.append(np.asarray(batch.column(TIMELINE).cast("int64")) / 1e9)
-        values.append(np.array([row[0] for row in batch.column("Scalars:scalars").to_pylist()]))
-    t, v = np.concatenate(times), np.concatenate(values)
-    order = np.argsort(t, kind="stable")
-    return t[order], v[order]
+    chunks = _entities(rrd)
+    tflsim = chunks.get("/__properties/tflsim")
+    if not tflsim:
+        if not any(e.startswith("/plots") for e in chunks):
+            raise RecordingError(f"{rrd}: not a tflsim recording (no tflsim run data in it)")
+        raise RecordingError(
+            f"{rrd}: incomplete or from an older tflsim (no format record); record it again with `tflsim run`"
+        )
+    version = _property(tflsim, "format")
+    if version != FORMAT_VERSION:
+        raise RecordingError(
+            f"{rrd}: recording format {version}, this tflsim reads format {FORMAT_VERSION}; "
+            "record it again with `tflsim run`"
+        )
+    outcome = json.loads(str(_property(tflsim, "result")))
+    rows = outcome["rows"]
+    series = {}
+    for field, entity in PLOTS.items():
+        times, values = _series(chunks.get("/" + entity, []) or _missing(rrd, entity), 1)
+        series[field] = values[:, 0]
+    width = outcome["xi_width"]
+    xi = _series(chunks["/" + TRANSVERSE], width)[1] if width else np.zeros((len(times), 0))
+    names = outcome["columns"]
+    packed = _series(chunks.get("/" + COLUMNS) or _missing(rrd, COLUMNS), len(names))[1]
+    for name, values in (("times", times), ("xi", xi), ("columns", packed), *series.items()):
+        if len(values) != rows:
+            raise RecordingError(f"{rrd}: {name} has {len(values)} rows, the run had {rows}; the file is truncated")
+    column = {name: packed[:, i] for i, name in enumerate(names)}
+    n = outcome["n"]
+    result = Result(
+        times=times,
+        states=packed[:, len(_PACKED) : len(_PACKED) + n],
+        inputs=series["inputs"],
+        errors=series["errors"],
+        progress=column["progress"],
+        saturated=column["saturated"].astype(bool),
+        singular=column["singular"].astype(bool),
+        max_slip=column["max_slip"],
+        output_points=packed[:, -2:],
+        path_s=column["path_s"],
+        speeds=series["speeds"],
+        heading_errors=series["heading_errors"],
+        xi=xi,
+        target_progress=outcome["target_progress"],
+        path_length=outcome["path_length"],
+        path_closed=outcome["path_closed"],
+        started_on_path=outcome["started_on_path"],
+        status=outcome["status"],
+        reason=outcome["reason"],
+        wall_time=outcome["wall_time"],
+    )
+    run = chunks.get("/__properties/run", [])
+    properties = {} if not run else {k: _property(run, k) for k in run[-1].schema.names if not k.startswith("rerun.")}
+    return Recording(result=result, properties=properties)
+
+
+def _missing(rrd: str | os.PathLike[str], entity: str) -> list:
+    raise RecordingError(f"{rrd}: no {entity} series; the file is truncated or not a tflsim recording")
+
+
+def read_path_polyline(rrd: str | os.PathLike[str]) -> np.ndarray:
+    """The recorded path as a polyline (m, 2), m."""
+    batches = _entities(rrd).get("/world/path") or _missing(rrd, "world/path")
+    strips = batches[-1].column("LineStrips2D:strips").to_pylist()[0]
+    return np.asarray(strips[0], dtype=float)

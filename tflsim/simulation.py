@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
@@ -37,6 +38,11 @@ class InitialCondition:
     offset: float = 0.0
     heading_offset: float = 0.0
     state: tuple[float, ...] | None = None
+
+    @property
+    def on_path(self) -> bool:
+        """Whether this starts on Gamma* (no offsets, no explicit state)."""
+        return self.state is None and self.offset == 0.0 and self.heading_offset == 0.0
 
     def resolve(self, vehicle: Vehicle, path: Path) -> np.ndarray:
         """The initial state (n,)."""
@@ -77,17 +83,24 @@ class SimulationOptions:
 
 @dataclass
 class Result:
-    """A run's series (one row per control update) and outcome.
+    """A run's series (one row per control update, the first at t = 0) and outcome.
+
+    Row k holds the state at ``times[k]`` and the input applied from then on.
 
     Attributes:
-      times: (k,) s. states: (k, n). inputs: (k,) the applied u.
-      errors: (k,) signed cross-track error of the output point, m. progress: (k,) arc
-      length travelled, m (unwrapped over laps). saturated, singular: (k,) bool.
+      times: (k,) s. states: (k, n). inputs: (k,) u (the vehicle's input unit).
+      errors: (k,) signed cross-track error of the output point, m (left of the path positive).
+      progress: (k,) arc length travelled, m (unwrapped over laps).
+      saturated, singular: (k,) bool, the controller's flags.
       max_slip: (k,) largest constraint-servo velocity error, m/s (mujoco; zeros for ode).
-      output_points: (k, 2) the output point y = h(x), m. path_s: (k,) its closest point's arc
-      length, m. target_progress: the progress that completes the run, m.
-      status: ``"ok"`` or ``"failed"``; reason: why the run ended.
-      wall_time: s.
+      output_points: (k, 2) the output point y = h(x), m. path_s: (k,) its closest point's arc length, m.
+      speeds: (k,) speed of the output point, m/s (finite difference over the control period).
+      heading_errors: (k,) direction of the output point's motion minus the path's tangent, rad.
+      xi: (k, r) transverse coordinates (alpha, L_f alpha, ...) of TFL laws, (k, 0) for others.
+      target_progress: the progress that completes the run, m.
+      path_length: m. path_closed: whether the path is a loop.
+      started_on_path: the run started on Gamma* (its largest error is the invariance error).
+      status: ``"ok"`` or ``"failed"``; reason: why the run ended. wall_time: s.
     """
 
     times: np.ndarray
@@ -100,10 +113,45 @@ class Result:
     max_slip: np.ndarray
     output_points: np.ndarray
     path_s: np.ndarray
+    speeds: np.ndarray
+    heading_errors: np.ndarray
+    xi: np.ndarray
     target_progress: float
+    path_length: float
+    path_closed: bool
+    started_on_path: bool
     status: str
     reason: str
     wall_time: float
+
+
+def motion_series(times: np.ndarray, points: np.ndarray, tangents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Speed (k,) m/s and heading error (k,) rad of a point's motion from its samples.
+
+    Args:
+      times: (k,) s. points: (k, 2) m. tangents: (k, 2) unit path tangents at the points' projections.
+
+    Each sample uses the motion from the previous one (the first, the motion to the second).
+    """
+    if len(times) < 2:
+        return np.zeros(len(times)), np.zeros(len(times))
+    motion = np.diff(points, axis=0)
+    motion = np.vstack([motion[:1], motion])
+    dt = np.diff(times)
+    dt = np.r_[dt[:1], dt]
+    speeds = np.hypot(motion[:, 0], motion[:, 1]) / dt
+    cross = motion[:, 0] * tangents[:, 1] - motion[:, 1] * tangents[:, 0]
+    dot = np.einsum("ij,ij->i", motion, tangents)
+    return speeds, np.arctan2(-cross, dot)
+
+
+def _padded(rows: tuple[tuple[float, ...], ...]) -> np.ndarray:
+    """(k, r) array of rows of up to r numbers, NaN where a row is shorter."""
+    width = max(len(row) for row in rows)
+    out = np.full((len(rows), width), np.nan)
+    for k, row in enumerate(rows):
+        out[k, : len(row)] = row
+    return out
 
 
 def simulate(
@@ -113,8 +161,17 @@ def simulate(
     *,
     initial: InitialCondition = InitialCondition(),
     options: SimulationOptions = SimulationOptions(),
+    on_progress: Callable[[float], None] | None = None,
 ) -> Result:
-    """Run ``controller`` on ``vehicle`` along ``path`` (see the module docstring)."""
+    """Run ``controller`` on ``vehicle`` along ``path`` (see the module docstring).
+
+    Args:
+      on_progress: called now and then with the fraction of the run done, in [0, 1]
+        (for a progress bar; the simulation itself does no I/O).
+
+    Raises:
+      ValueError: an unknown backend, or a start outside the path's tube.
+    """
     if options.backend not in ("mujoco", "ode"):
         raise ValueError(f"backend must be 'mujoco' or 'ode', got {options.backend!r}")
     x = initial.resolve(vehicle, path)
@@ -141,16 +198,35 @@ def simulate(
     else:
         substeps = max(1, math.ceil(period / options.ode_step))
     rows: list[tuple] = []
-    progress, s_last = 0.0, hint.s
+    progress, s_last, slip = 0.0, hint.s, 0.0
     status, reason = "ok", "duration reached"
     start = time.perf_counter()
-    t = 0.0
-    while t < duration - 1e-12:
+    step = 0
+    while True:
+        t = step * period
+        y = vehicle.output(x)  # once per step: the projection and the record share it
+        if step:
+            hint = path.project(y, hint=hint)
+            ds = hint.s - s_last
+            if path.closed:
+                ds = (ds + path.length / 2) % path.length - path.length / 2
+            progress += ds
+            s_last = hint.s
         out = controller.control(x, t)
+        rows.append((t, x, out.u, hint.distance, progress, out.saturated, out.singular, slip, y, hint.s, out.xi))
+        if on_progress is not None and step % 1000 == 0:
+            on_progress(min(1.0, max(t / duration, progress / target_progress if target_progress > 0 else 0.0)))
+        if abs(hint.distance) >= path.tube_radius:
+            status, reason = "failed", f"left the path's tube (|e| = {abs(hint.distance):.3g} m) at t = {t:.3f} s"
+            break
         if out.singular:
             status, reason = "failed", f"controller singular at t = {t:.3f} s"
             break
-        slip = 0.0
+        if progress >= target_progress or (step and hint.at_end and not path.closed):
+            reason = f"completed {options.laps:g} lap(s)" if path.closed else "reached the end of the path"
+            break
+        if t >= duration - 1e-9:
+            break
         if options.backend == "mujoco":
             data.ctrl[physics.input_actuator] = out.u
             for _ in range(substeps):
@@ -162,41 +238,36 @@ def simulate(
             for _ in range(substeps):
                 x = rk4_step(vehicle, x, out.u, period / substeps)
             warned = False
-        t += period
+        step += 1
         if not np.all(np.isfinite(x)) or warned:
+            t = step * period
             status, reason = "failed", f"simulation diverged at t = {t:.3f} s" + (" (MuJoCo warning)" if warned else "")
             break
-        y = vehicle.output(x)  # once per step: the projection and the record share it
-        hint = path.project(y, hint=hint)
-        s_now = hint.s
-        ds = s_now - s_last
-        if path.closed:
-            ds = (ds + path.length / 2) % path.length - path.length / 2
-        progress += ds
-        s_last = s_now
-        rows.append((t, x.copy(), out.u, hint.distance, progress, out.saturated, out.singular, slip, y, s_now))
-        if abs(hint.distance) >= path.tube_radius:
-            status, reason = "failed", f"left the path's tube (|e| = {abs(hint.distance):.3g} m) at t = {t:.3f} s"
-            break
-        if progress >= target_progress or (hint.at_end and not path.closed):
-            reason = f"completed {options.laps:g} lap(s)" if path.closed else "reached the end of the path"
-            break
     wall = time.perf_counter() - start
-    if not rows:
-        rows.append((0.0, x.copy(), 0.0, hint.distance, 0.0, False, True, 0.0, vehicle.output(x), hint.s))
+    if on_progress is not None:
+        on_progress(1.0)
     columns = list(zip(*rows))
+    times, points, path_s = np.array(columns[0]), np.array(columns[8]), np.array(columns[9])
+    tangents = path.frenet(np.mod(path_s, path.length) if path.closed else path_s)["T"].reshape(-1, 2)
+    speeds, heading_errors = motion_series(times, points, tangents)
     return Result(
-        times=np.array(columns[0]),
+        times=times,
         states=np.array(columns[1]),
-        inputs=np.array(columns[2]),
-        errors=np.array(columns[3]),
-        progress=np.array(columns[4]),
+        inputs=np.array(columns[2], dtype=float),
+        errors=np.array(columns[3], dtype=float),
+        progress=np.array(columns[4], dtype=float),
         saturated=np.array(columns[5], dtype=bool),
         singular=np.array(columns[6], dtype=bool),
-        max_slip=np.array(columns[7]),
-        output_points=np.array(columns[8]),
-        path_s=np.array(columns[9]),
+        max_slip=np.array(columns[7], dtype=float),
+        output_points=points,
+        path_s=path_s,
+        speeds=speeds,
+        heading_errors=heading_errors,
+        xi=_padded(columns[10]),
         target_progress=target_progress,
+        path_length=path.length,
+        path_closed=path.closed,
+        started_on_path=initial.on_path,
         status=status,
         reason=reason,
         wall_time=wall,
