@@ -1,5 +1,7 @@
 """The closed-loop simulation loop: both backends, and runs that must end cleanly with a reason."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -96,3 +98,39 @@ def test_metrics_of_a_run_against_hand_computed_values(unicycle_lap):
     assert m["heading_error_rms_rad"] < 1e-3
     assert m["u_rms"] == pytest.approx(1.0 / 5.0, rel=1e-3)  # yaw rate v / R on the circle
     assert m["saturated_steps"] == 0 and m["singular_steps"] == 0 and m["max_lateral_slip_mps"] == 0.0
+
+
+def test_a_diverging_mujoco_run_fails_with_a_reason():
+    # A yaw inertia of 1e-9 kg m^2 under a stiff law: MuJoCo's state runs away within steps.
+    hovercraft = get_vehicle("hovercraft", m33=1e-9, u_max=1e9)
+    circle = Circle(200.0)
+    controller = make_controller("tfl", hovercraft, circle, gains=[1e4, 1e4, 1e4])
+    r = simulate(
+        hovercraft,
+        circle,
+        controller,
+        initial=InitialCondition(offset=1.0),
+        options=SimulationOptions(duration=5.0, control_period=0.01),
+    )
+    assert r.status == "failed" and "diverged" in r.reason, r.reason
+    assert r.times[-1] < 0.1 and np.all(np.isfinite(r.states))
+
+
+def test_a_time_step_too_coarse_for_the_constraints_fails_the_run():
+    from models import PhysicsOptions
+
+    car = get_vehicle("car")
+    circle = Circle(200.0)
+    options = SimulationOptions(duration=5.0, physics=PhysicsOptions(timestep=0.1))
+    r = simulate(car, circle, make_controller("pure-pursuit", car, circle), options=options)
+    assert r.status == "failed" and "constraint slip" in r.reason, r.reason
+
+
+def test_progress_is_reported_as_growing_fractions_ending_at_one(unicycle_lap):
+    unicycle = get_vehicle("unicycle")
+    circle = Circle(5.0)
+    seen = []
+    options = SimulationOptions(backend="ode", control_period=0.01, laps=1.0)
+    simulate(unicycle, circle, make_controller("tfl", unicycle, circle), options=options, on_progress=seen.append)
+    assert seen[0] == 0.0 and seen[-1] == 1.0 and len(seen) >= 3
+    assert all(0.0 <= a <= b <= 1.0 for a, b in itertools.pairwise(seen))

@@ -71,6 +71,8 @@ class SimulationOptions:
       control_period: s between control updates; ``None``: every physics step.
       physics: MuJoCo time step and servo rate.
       ode_step: largest RK4 step of the ode backend, s.
+      max_slip_ratio: a constraint servo velocity error above this fraction of the vehicle's
+        speed ends the run as diverged (mujoco): the constraints no longer hold.
     """
 
     backend: str = "mujoco"
@@ -79,6 +81,7 @@ class SimulationOptions:
     control_period: float | None = None
     physics: PhysicsOptions = field(default_factory=PhysicsOptions)
     ode_step: float = 0.005
+    max_slip_ratio: float = 0.1
 
 
 @dataclass
@@ -183,10 +186,11 @@ def simulate(
         )
     dt_physics = options.physics.timestep
     period = options.control_period or dt_physics
+    speed = float(np.hypot(*vehicle.fgh(x)[0][:2]))  # the steered point's speed in the twin
+    max_slip = options.max_slip_ratio * speed
     if options.duration is not None:
         duration = options.duration
     else:
-        speed = float(np.hypot(*vehicle.fgh(x)[0][:2]))  # the steered point's speed in the twin
         duration = (options.laps if path.closed else 1.0) * path.length / speed * 1.5
     target_progress = options.laps * path.length if path.closed else path.length - hint.s
     controller.reset()
@@ -239,9 +243,10 @@ def simulate(
                 x = rk4_step(vehicle, x, out.u, period / substeps)
             warned = False
         step += 1
-        if not np.all(np.isfinite(x)) or warned:
+        if not np.all(np.isfinite(x)) or warned or slip > max_slip:
             t = step * period
-            status, reason = "failed", f"simulation diverged at t = {t:.3f} s" + (" (MuJoCo warning)" if warned else "")
+            why = " (MuJoCo warning)" if warned else f" (constraint slip {slip:.3g} m/s)" if slip > max_slip else ""
+            status, reason = "failed", f"simulation diverged at t = {t:.3f} s{why}"
             break
     wall = time.perf_counter() - start
     if on_progress is not None:
