@@ -92,7 +92,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         )
         _print_metrics(values)
         if rrd:
-            print(f"  recording              {rrd} (open with: rerun {rrd})")
+            print(f"  recording              {rrd} (watch it: tflsim play {rrd})")
     return 0 if result.status == "ok" else 1
 
 
