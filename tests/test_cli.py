@@ -188,3 +188,32 @@ def test_analyze_at_a_state_reports_h_and_lglfh(capsys):
 def test_analyze_bad_input(capsys, argv, message):
     code, _, err = run(capsys, *argv)
     assert code == 2 and message in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "code_expected", "message"),
+    [
+        (["unicycle", "circle:radius=1", "--offset", "-1.5"], 1, "outside its tube"),
+        (["unicycle", "circle:radius=1", "--state", "0.5,0,0", "--controller", "tfl"], 1, "singular"),
+        (["bicycle"], 2, "unknown vehicle"),
+        (["car", "indyy"], 2, "did you mean 'indy'"),
+        (["car", "indy", "--controller", "pure-persuit"], 2, "did you mean 'pure-pursuit'"),
+        (["car", "indy", "--param", "l=-1"], 2, "out of range"),
+    ],
+)
+def test_runs_that_fail_leave_no_recording(capsys, tmp_path, argv, code_expected, message):
+    out = tmp_path / "run.rrd"
+    argv = ["run", *argv, "--backend", "ode", "--duration", "2", "--out", str(out)]
+    code, stdout, err = run(capsys, *argv)
+    assert code == code_expected and message in stdout + err, (stdout, err)
+    if code_expected == 2 or "tube" in message:
+        assert list(tmp_path.iterdir()) == []  # refused before running: nothing written
+    else:  # a run that ended failed is recorded whole, under the final name only
+        assert [p.name for p in tmp_path.iterdir()] == ["run.rrd"]
+
+
+def test_start_at_an_arc_length(capsys):
+    code, out, _ = run(capsys, "run", "unicycle", "line:length=50", "--start", "40", "--backend", "ode", "--json")
+    summary = json.loads(out)
+    assert code == 0 and summary["reason"] == "reached the end of the path"
+    assert summary["metrics"]["progress_m"] == pytest.approx(10.0, abs=0.05)

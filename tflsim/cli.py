@@ -47,7 +47,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         options.update(relative_degree=3, implicit="graph" if "graph" in path.implicit_kinds else "distance")
     controller = make_controller(args.controller, vehicle, path, **options)
     state = None if args.state is None else tuple(float(v) for v in args.state.split(","))
-    initial = InitialCondition(offset=args.offset, heading_offset=args.heading_offset, state=state)
+    initial = InitialCondition(s=args.start, offset=args.offset, heading_offset=args.heading_offset, state=state)
     run_options = SimulationOptions(
         backend=args.backend, duration=args.duration, laps=args.laps, control_period=args.control_period
     )
@@ -67,7 +67,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             "input": f"{vehicle.spec.input.name} [{vehicle.spec.input.unit}]",
             "backend": args.backend,
             "control_period_s": args.control_period,
-            "initial": f"offset {args.offset} m, heading offset {args.heading_offset} rad, state {args.state}",
+            "initial": f"s {args.start} m, offset {args.offset} m, heading offset {args.heading_offset} rad"
+            + (f", state {args.state}" if args.state else ""),
             "seed": "none (a run is deterministic)",
             "tflsim": __version__,
         }
@@ -296,6 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--controller", default="tfl", help="tfl, pure-pursuit, stanley, lqr or tracking")
     run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="vehicle parameter")
     run.add_argument("--gains", metavar="K1,K2,...", help="TFL gains (default: the thesis's)")
+    run.add_argument("--start", type=float, default=0.0, metavar="S", help="start at this arc length, m (default 0)")
     run.add_argument("--offset", type=float, default=0.0, help="initial lateral offset, m (left +)")
     run.add_argument("--heading-offset", type=float, default=0.0, help="initial heading offset, rad")
     run.add_argument("--state", metavar="X1,X2,...", help="explicit initial state")

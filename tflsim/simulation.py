@@ -220,14 +220,15 @@ def simulate(
         rows.append((t, x, out.u, hint.distance, progress, out.saturated, out.singular, slip, y, hint.s, out.xi))
         if on_progress is not None and step % 1000 == 0:
             on_progress(min(1.0, max(t / duration, progress / target_progress if target_progress > 0 else 0.0)))
+        # Completion first: past an open path's end the laws are undefined, which is no failure.
+        if progress >= target_progress - 1e-9 or (step and hint.at_end and not path.closed):
+            reason = f"completed {options.laps:g} lap(s)" if path.closed else "reached the end of the path"
+            break
         if abs(hint.distance) >= path.tube_radius:
             status, reason = "failed", f"left the path's tube (|e| = {abs(hint.distance):.3g} m) at t = {t:.3f} s"
             break
         if out.singular:
             status, reason = "failed", f"controller singular at t = {t:.3f} s"
-            break
-        if progress >= target_progress or (step and hint.at_end and not path.closed):
-            reason = f"completed {options.laps:g} lap(s)" if path.closed else "reached the end of the path"
             break
         if t >= duration - 1e-9:
             break
