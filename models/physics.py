@@ -163,6 +163,11 @@ class VehiclePhysics:
         """The thesis state (n,) of ``data``."""
         return self.state_map.to_state(data.qpos, data.qvel)
 
-    def constraint_error(self, data: mujoco.MjData) -> np.ndarray:
-        """Servo velocity minus target, (k,), m/s: the slip of each no-slip servo."""
-        return data.actuator_velocity[self.servo_actuators] - self.servo_targets
+    def constraint_error(self, data: mujoco.MjData, *, targets: np.ndarray | None = None) -> np.ndarray:
+        """Servo velocity minus target, (k,), m/s: the slip of each no-slip servo.
+
+        Args:
+          targets: (k,) the targets the servos hold now, if not the nominal :attr:`servo_targets`
+            (a run that changes the speed changes the drive servos' targets).
+        """
+        return data.actuator_velocity[self.servo_actuators] - (self.servo_targets if targets is None else targets)

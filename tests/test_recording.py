@@ -45,7 +45,7 @@ def test_record_then_read_back_equals_the_result(result, rrd):
     back = recorded.result
     assert np.allclose(back.times, result.times, rtol=0, atol=1.01e-9)  # the timeline keeps whole ns
     for field in ("errors", "inputs", "progress", "max_slip", "path_s", "speeds", "heading_errors", "xi", "states"):
-        assert np.array_equal(getattr(back, field), getattr(result, field)), field
+        assert np.array_equal(getattr(back, field), getattr(result, field), equal_nan=True), field
     assert np.array_equal(back.output_points, result.output_points)
     assert np.array_equal(back.saturated, result.saturated) and np.array_equal(back.singular, result.singular)
     assert (back.status, back.reason, back.path_closed) == (result.status, result.reason, True)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from tflsim.simulation import Result
+from tflsim.result import Result
 
 
 def time_to_converge(times: np.ndarray, errors: np.ndarray, tolerance: float) -> float:
@@ -56,7 +56,7 @@ def metrics(result: Result, *, tolerance: float = 0.05) -> dict[str, float]:
         "lap_time_s": lap_time,
         "mean_speed_mps": progress / duration if duration > 0 else math.nan,
         "heading_error_rms_rad": float(np.sqrt(np.mean(result.heading_errors**2))),
-        "u_rms": float(np.sqrt(np.mean(result.inputs**2))),
+        "u_rms": float(np.sqrt(np.nanmean(result.inputs**2))) if np.isfinite(result.inputs).any() else math.nan,
         "saturated_steps": int(np.sum(result.saturated)),
         "singular_steps": int(np.sum(result.singular)),
         "max_lateral_slip_mps": float(np.max(result.max_slip)),

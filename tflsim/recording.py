@@ -41,7 +41,7 @@ from models import Vehicle, VehiclePhysics
 from paths import Path
 from tflsim.atomic import atomic_output
 from tflsim.outline import vehicle_outlines
-from tflsim.simulation import Result
+from tflsim.result import Result
 
 #: Bumped when the layout changes; :func:`read_recording` refuses other versions.
 FORMAT_VERSION = 1

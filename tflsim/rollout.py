@@ -1,0 +1,268 @@
+"""One vehicle on one path, stepped at the control rate: the core the simulator and the environments share.
+
+A :class:`Rollout` owns the plant (MuJoCo model or symbolic twin), the projection of
+the output point onto the path, the progress along it, the disturbances and the log
+of rows from which a :class:`~tflsim.simulation.Result` is built. Whoever decides the
+input (a controller in :func:`tflsim.simulation.simulate`, an agent in the gymnasium
+environment) calls :meth:`Rollout.apply` once per control period; both therefore see
+the same physics, timing and disturbances, step for step.
+
+Row convention: row k holds the state at ``t_k = k * period`` and the input applied
+on ``[t_k, t_k+1)``; the last row (the state the run ended in) has no input (NaN).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import mujoco
+import numpy as np
+
+from models import PhysicsOptions, Vehicle, VehiclePhysics
+from paths import Path
+from paths.projection import Projection
+from tflsim.ideal import rk4_step
+from tflsim.scenarios import Disturbances
+
+
+def speed_parameter(vehicle: Vehicle) -> str:
+    """Name of the parameter the drive servos hold (the speed), e.g. ``"v"``."""
+    targets = {s.target for s in vehicle.spec.servos if s.target}
+    if len(targets) != 1:
+        raise ValueError(f"{vehicle.name}: expected one speed parameter among servo targets, found {targets}")
+    return targets.pop()
+
+
+class Plant:
+    """The vehicle's dynamics behind one interface: ``mujoco`` or ``ode`` (RK4 of the twin).
+
+    Args:
+      vehicle: the parametrised vehicle.
+      backend: ``"mujoco"`` or ``"ode"``.
+      period: control period, s (the input is held over it).
+      physics: MuJoCo options (mujoco backend).
+      ode_step: largest RK4 step, s (ode backend).
+    """
+
+    def __init__(
+        self, vehicle: Vehicle, *, backend: str, period: float, physics: PhysicsOptions, ode_step: float
+    ) -> None:
+        if backend not in ("mujoco", "ode"):
+            raise ValueError(f"backend must be 'mujoco' or 'ode', got {backend!r}")
+        self.vehicle, self.backend, self.period = vehicle, backend, period
+        self._speed_name = speed_parameter(vehicle)
+        self._speed_factor = 1.0
+        self._twin = vehicle  # the ode backend's model at the current speed
+        if backend == "mujoco":
+            self.physics = VehiclePhysics.build(vehicle, options=physics)
+            self.substeps = max(1, round(period / physics.timestep))
+            model = self.physics.model
+            self._drive = np.array(
+                [model.actuator(s.actuator).id for s in vehicle.spec.servos if s.target == self._speed_name]
+            )
+            self._drive_bias = model.actuator_biasprm[self._drive, 0].copy()
+            servo_ids = list(self.physics.servo_actuators)
+            self._drive_servos = np.array([servo_ids.index(a) for a in self._drive])
+            self._targets = self.physics.servo_targets.copy()  # what the servos hold now
+        else:
+            self.substeps = max(1, math.ceil(period / ode_step))
+        self.x = np.zeros(vehicle.n)
+
+    def reset(self, x: np.ndarray) -> None:
+        """Put the plant at state ``x`` (n,), at nominal speed."""
+        self.set_speed_factor(1.0)
+        self.x = np.array(x, dtype=float)
+        if self.backend == "mujoco":
+            self.data = self.physics.make_data(self.x)
+            self._warnings = self.data.warning.number  # a live view; iterating data.warning costs ~60 us
+
+    def set_state(self, x: np.ndarray) -> None:
+        """Move the plant to ``x`` (a sudden push), keeping the model's velocities consistent."""
+        self.x = np.array(x, dtype=float)
+        if self.backend == "mujoco":
+            u = float(self.data.ctrl[self.physics.input_actuator])
+            self.physics.set_state(self.data, self.x, u0=u)
+
+    def set_speed_factor(self, factor: float) -> None:
+        """Hold the speed at ``factor`` x nominal (the drive servos' target, or the twin's parameter)."""
+        if factor == self._speed_factor:
+            return
+        self._speed_factor = factor
+        if self.backend == "mujoco":
+            self.physics.model.actuator_biasprm[self._drive, 0] = self._drive_bias * factor
+            self._targets[self._drive_servos] = self.physics.servo_targets[self._drive_servos] * factor
+        else:
+            params = dict(self.vehicle.params)
+            params[self._speed_name] *= factor
+            self._twin = replace(self.vehicle, params=params)
+
+    def step(self, u: float) -> tuple[float, bool]:
+        """Advance one control period with ``u`` held; returns (largest servo slip m/s, MuJoCo warned)."""
+        if self.backend == "mujoco":
+            data, model = self.data, self.physics.model
+            data.ctrl[self.physics.input_actuator] = u
+            for _ in range(self.substeps):
+                mujoco.mj_step(model, data)
+            self.x = self.physics.state(data)
+            slip = float(np.max(np.abs(self.physics.constraint_error(data, targets=self._targets))))
+            return slip, bool(self._warnings.any())
+        dt = self.period / self.substeps
+        for _ in range(self.substeps):
+            self.x = rk4_step(self._twin, self.x, u, dt)
+        return 0.0, False
+
+
+@dataclass
+class _Row:
+    t: float
+    x: np.ndarray
+    u: float
+    error: float
+    progress: float
+    saturated: bool
+    singular: bool
+    slip: float
+    y: np.ndarray
+    s: float
+    xi: tuple[float, ...]
+
+
+class Rollout:
+    """A run in progress: plant, projection, progress, disturbances and the row log.
+
+    Args:
+      vehicle, path: what runs where.
+      backend, period, physics, ode_step: see :class:`Plant`.
+      disturbances: the scenarios acting on the run.
+      seed: seeds the disturbances' random draws (noise, gust directions).
+      max_slip_ratio: a servo slip above this fraction of the speed counts as divergence.
+    """
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        path: Path,
+        *,
+        backend: str = "mujoco",
+        period: float = 1e-3,
+        physics: PhysicsOptions = PhysicsOptions(),
+        ode_step: float = 0.005,
+        disturbances: Disturbances = Disturbances(),
+        seed: int | None = None,
+        max_slip_ratio: float = 0.1,
+    ) -> None:
+        self.vehicle, self.path, self.period = vehicle, path, period
+        self.disturbances = disturbances
+        self.plant = Plant(
+            vehicle, backend=backend, period=period, physics=disturbances.physics(physics), ode_step=ode_step
+        )
+        self.seed = seed
+        self.max_slip_ratio = max_slip_ratio
+        self.rows: list[_Row] = []
+
+    @property
+    def x(self) -> np.ndarray:
+        """The true state (n,)."""
+        return self.plant.x
+
+    @property
+    def t(self) -> float:
+        """Simulation time, s."""
+        return self.step_count * self.period
+
+    def reset(self, x0: np.ndarray) -> Projection:
+        """Start at ``x0`` (n,); returns the output point's projection.
+
+        Raises:
+          ValueError: the output point is outside the path's tube.
+        """
+        self.rng = np.random.default_rng(self.seed)
+        self.memory: dict[str, float] = {}
+        self.plant.reset(x0)
+        y = self.vehicle.output(self.plant.x)
+        self.projection = self.path.project(y)
+        if abs(self.projection.distance) >= self.path.tube_radius:
+            raise ValueError(
+                f"the initial output point is {abs(self.projection.distance):.3g} m from path {self.path.name!r}, "
+                f"outside its tube (radius {self.path.tube_radius:.3g} m); start closer"
+            )
+        self.y = y
+        self.start_s = self.projection.s
+        self.progress, self.slip, self.step_count = 0.0, 0.0, 0
+        self.speed = float(np.hypot(*self.vehicle.fgh(self.plant.x)[0][:2]))  # the steered point's, in the twin
+        self.rows = []
+        return self.projection
+
+    @property
+    def target_progress(self) -> float:
+        """Progress (m) that completes an open path: its remaining length from the start."""
+        return self.path.length - self.start_s
+
+    def measured_state(self) -> np.ndarray:
+        """The state as a controller sees it (with any measurement noise), (n,)."""
+        return self.disturbances.measure(self.plant.x, self.vehicle, self.rng)
+
+    def log(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> None:
+        """Append the row of the current state with the input ``u`` applied from now (NaN: none)."""
+        self.rows.append(
+            _Row(
+                self.t,
+                self.plant.x,
+                u,
+                self.projection.distance,
+                self.progress,
+                saturated,
+                singular,
+                self.slip,
+                self.y,
+                self.projection.s,
+                xi,
+            )
+        )
+
+    def apply(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> str:
+        """Log the current row with input ``u``, advance one period; returns ``""`` or why it diverged."""
+        self.log(u, saturated=saturated, singular=singular, xi=xi)
+        t, dt = self.t, self.period
+        push = self.disturbances.push(t, dt, self.rng)
+        if push:
+            x = self.plant.x.copy()
+            x[:2] += push * np.asarray(self.path.frenet(np.array(self.projection.s))["N"])
+            self.plant.set_state(x)
+        self.plant.set_speed_factor(self.disturbances.speed_factor(t))
+        applied = self.disturbances.actuate(u, self.vehicle.input_limit, dt, self.memory)
+        self.slip, warned = self.plant.step(applied)
+        self.step_count += 1
+        x = self.plant.x
+        limit = self.max_slip_ratio * self.speed * self.plant._speed_factor
+        if not np.all(np.isfinite(x)) or warned or (self.plant.backend == "mujoco" and self.slip > max(limit, 1e-9)):
+            why = (
+                " (MuJoCo warning)"
+                if warned
+                else f" (constraint slip {self.slip:.3g} m/s)"
+                if self.slip > limit
+                else ""
+            )
+            return f"simulation diverged at t = {self.t:.3f} s{why}"
+        self.y = self.vehicle.output(x)
+        self.projection = self.path.project(self.y, hint=self.projection)
+        ds = self.projection.s - self.rows[-1].s
+        if self.path.closed:
+            ds = (ds + self.path.length / 2) % self.path.length - self.path.length / 2
+        self.progress += ds
+        return ""
+
+    def completed(self, laps: float) -> str:
+        """Why the run is complete (``laps`` of a closed path, or an open path's end), else ``""``."""
+        if self.path.closed:
+            return f"completed {laps:g} lap(s)" if self.progress >= laps * self.path.length - 1e-9 else ""
+        ended = self.progress >= self.target_progress - 1e-9 or (self.step_count and self.projection.at_end)
+        return "reached the end of the path" if ended else ""
+
+    def left_tube(self) -> str:
+        """Why the output point is out of the path's tube, else ``""``."""
+        e = abs(self.projection.distance)
+        if e >= self.path.tube_radius:
+            return f"left the path's tube (|e| = {e:.3g} m) at t = {self.t:.3f} s"
+        return ""
