@@ -65,6 +65,12 @@ class Controller:
     def reset(self) -> None:
         """Forget the state of the previous run (projection hints, integrators)."""
 
+    def observe_speed(self, factor: float) -> None:
+        """The vehicle's speed is now ``factor`` x nominal (a measured speed, e.g. in a stall).
+
+        The default ignores it; a law that can use the measured speed overrides this.
+        """
+
     def _law(self, x: np.ndarray, t: float) -> tuple[float, bool, tuple[float, ...]]:
         """Raw input, singular flag, transverse coordinates."""
         raise NotImplementedError

@@ -67,6 +67,8 @@ class TFLController(Controller):
         self.singular_tolerance = singular_tolerance
         self.is_tfl = not self.law.approximate
         self._params = list(vehicle.params.values())
+        speeds = {s.target for s in vehicle.spec.servos if s.target}
+        self._speed_index = list(vehicle.params).index(speeds.pop()) if len(speeds) == 1 else None
         self._lower, self._upper = vehicle.state_bounds()
         self._jet_length = len(self.law.args[2])
         super().__init__(vehicle, path)
@@ -92,6 +94,12 @@ class TFLController(Controller):
 
     def reset(self) -> None:
         self._hint = None
+        self._params = list(self.vehicle.params.values())
+
+    def observe_speed(self, factor: float) -> None:
+        """Evaluate the law at the measured speed: v is a parameter of the derived law."""
+        if self._speed_index is not None:
+            self._params[self._speed_index] = self.vehicle.params[list(self.vehicle.params)[self._speed_index]] * factor
 
     def transverse(self, x: np.ndarray) -> tuple[tuple[float, ...], float, float, bool]:
         """``(xi, L_f^r alpha, L_g L_f^(r-1) alpha, valid)`` at state ``x``."""

@@ -197,6 +197,14 @@ def _lambdified(spec: VehicleSpec) -> Callable[..., Any]:
 
 
 @functools.cache
+def _lambdified_output_velocity(spec: VehicleSpec) -> Callable[..., Any]:
+    sym = spec.symbolic()
+    jacobian = sym.h.jacobian(sym.x)
+    terms = [list(jacobian * sym.f), list(jacobian * sym.g)]
+    return sp.lambdify((list(sym.x), list(sym.params.values())), terms, modules="math", cse=True)
+
+
+@functools.cache
 def _lambdified_output(spec: VehicleSpec) -> Callable[..., Any]:
     sym = spec.symbolic()
     # Scalar math: the output is evaluated once per control step, where numpy's overhead dominates.
@@ -273,6 +281,11 @@ class Vehicle:
         """``f(x) + g(x) u``, shape (n,)."""
         f, g, _ = self.fgh(x)
         return f + g * u
+
+    def output_velocity(self, x: np.ndarray, u: float = 0.0) -> np.ndarray:
+        """``dh/dx (f(x) + g(x) u)``: the output point's velocity, shape (2,), m/s."""
+        drift, gain = _lambdified_output_velocity(self.spec)(list(x), list(self.params.values()))
+        return np.array(drift, dtype=float) + u * np.array(gain, dtype=float)
 
     def output(self, x: np.ndarray) -> np.ndarray:
         """``y = h(x)``, shape (2,), metres."""

@@ -33,7 +33,8 @@ class Projection(NamedTuple):
       distance: signed distance, m: left of the direction of travel positive. At an
         open path's end it is the distance to the end point, with the sign of the side.
       point: (2,) closest point, m.
-      at_end: the closest point is an end of an open path (not a perpendicular foot).
+      at_end: the query point is beyond an end of an open path: the closest point is the end
+        and not a perpendicular foot (a point level with an end, e.g. a start on the path, is not).
       path: the path projected on.
     """
 
@@ -48,6 +49,13 @@ class Projection(NamedTuple):
     def s(self) -> float:
         """Arc length of the closest point, m: in [0, length) on a closed path, [0, length] on an open one."""
         return self.path.s_at(self.u, self.segment)
+
+    @property
+    def tangent(self) -> tuple[float, float]:
+        """Unit tangent (direction of travel) of the path at the closest point."""
+        _, _, dx, dy, _, _ = self.path._eval2(self.u, self.segment)
+        norm = math.hypot(dx, dy)
+        return dx / norm, dy / norm
 
     def __repr__(self) -> str:
         return (
@@ -104,6 +112,8 @@ def newton(path: Path, y1: float, y2: float, u: float, seg: int) -> tuple[Projec
                 seg, u = 0, u - path.period
             else:
                 u, at_end = breaks[-1], True
+    if at_end and abs((y1 - x) * dx + (y2 - yy) * dy) <= STEP_TOLERANCE_M * math.sqrt(dx * dx + dy * dy):
+        at_end = False  # a perpendicular foot that happens to be an end point: not beyond the path
     distance = signed_distance(y1, y2, x, yy, dx, dy, at_end)
     return Projection(u, seg, distance, (x, yy), at_end, path), converged
 
@@ -155,6 +165,8 @@ def cold_project(path: Path, y1: float, y2: float) -> Projection:
                 u, at_end = float(end), True
     seg = int(path._segment_of(np.array(u)))
     x, yy, dx, dy, _, _ = path._eval2(u, seg)
+    if at_end and abs((y1 - x) * dx + (y2 - yy) * dy) <= STEP_TOLERANCE_M * math.sqrt(dx * dx + dy * dy):
+        at_end = False  # a perpendicular foot that happens to be an end point: not beyond the path
     return Projection(u, seg, signed_distance(y1, y2, x, yy, dx, dy, at_end), (x, yy), at_end, path)
 
 

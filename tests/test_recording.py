@@ -43,8 +43,18 @@ def test_record_then_read_back_equals_the_result(result, rrd):
     assert [p.name for p in rrd.parent.iterdir()] == ["run.rrd"]  # no temporary left
     recorded = read_recording(rrd)
     back = recorded.result
-    assert np.allclose(back.times, result.times, rtol=0, atol=1.01e-9)  # the timeline keeps whole ns
-    for field in ("errors", "inputs", "progress", "max_slip", "path_s", "speeds", "heading_errors", "xi", "states"):
+    for field in (
+        "times",
+        "errors",
+        "inputs",
+        "progress",
+        "max_slip",
+        "path_s",
+        "speeds",
+        "heading_errors",
+        "xi",
+        "states",
+    ):
         assert np.array_equal(getattr(back, field), getattr(result, field), equal_nan=True), field
     assert np.array_equal(back.output_points, result.output_points)
     assert np.array_equal(back.saturated, result.saturated) and np.array_equal(back.singular, result.singular)
@@ -98,11 +108,15 @@ def test_interrupted_write_leaves_no_file_under_the_final_name(result, tmp_path,
 
 def test_a_truncated_recording_is_refused(rrd, tmp_path):
     data = rrd.read_bytes()
-    for fraction in (0.3, 0.9):
-        cut = tmp_path / f"cut{fraction}.rrd"
-        cut.write_bytes(data[: int(len(data) * fraction)])
+    cuts = [int(len(data) * f) for f in np.linspace(0.02, 0.99, 25)] + [
+        len(data) - k for k in (1, 2, 8, 31, 32, 33, 64)
+    ]
+    cut = tmp_path / "cut.rrd"
+    for size in cuts:
+        cut.write_bytes(data[:size])
         with pytest.raises(RecordingError, match=r"truncated|incomplete|not a readable"):
             read_recording(cut)
+            pytest.fail(f"a file cut to {size} of {len(data)} bytes was read as a complete run")
 
 
 def test_a_recording_of_another_format_is_refused(rrd, tmp_path, monkeypatch):

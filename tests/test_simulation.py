@@ -1,11 +1,12 @@
 """The closed-loop simulation loop: both backends, and runs that must end cleanly with a reason."""
 
 import itertools
+import math
 
 import numpy as np
 import pytest
 
-from controllers import make_controller
+from controllers import Controller, make_controller
 from models import get_vehicle
 from paths import Circle
 from tflsim.simulation import InitialCondition, SimulationOptions, simulate
@@ -134,3 +135,53 @@ def test_progress_is_reported_as_growing_fractions_ending_at_one(unicycle_lap):
     simulate(unicycle, circle, make_controller("tfl", unicycle, circle), options=options, on_progress=seen.append)
     assert seen[0] == 0.0 and seen[-1] == 1.0 and len(seen) >= 3
     assert all(0.0 <= a <= b <= 1.0 for a, b in itertools.pairwise(seen))
+
+
+class _Runaway(Controller):
+    """Asks for an absurd input every step (a law gone wrong)."""
+
+    name = "runaway"
+
+    def _law(self, x, t):
+        return 1e300, False, ()
+
+
+def test_a_non_finite_state_ends_an_ode_run_as_diverged():
+    hovercraft = get_vehicle("hovercraft", m33=1e-300, u_max=1e300)
+    circle = Circle(200.0)
+    r = simulate(
+        hovercraft, circle, _Runaway(hovercraft, circle), options=SimulationOptions(backend="ode", duration=1.0)
+    )
+    assert r.status == "failed" and r.reason.startswith("simulation diverged") and "slip" not in r.reason
+    assert np.all(np.isfinite(r.states))  # the non-finite state is not recorded
+
+
+def test_a_mujoco_instability_warning_ends_the_run():
+    hovercraft = get_vehicle("hovercraft", m33=1e-9, u_max=1e300)
+    circle = Circle(200.0)
+    options = SimulationOptions(duration=1.0, max_slip_ratio=math.inf)  # only MuJoCo's own check
+    r = simulate(hovercraft, circle, _Runaway(hovercraft, circle), options=options)
+    assert r.status == "failed" and "MuJoCo warning" in r.reason, r.reason
+
+
+def test_a_given_duration_is_run_in_full_on_a_closed_path():
+    unicycle = get_vehicle("unicycle")
+    circle = Circle(5.0)
+    options = SimulationOptions(backend="ode", duration=40.0, control_period=0.01)
+    r = simulate(unicycle, circle, make_controller("tfl", unicycle, circle), options=options)
+    assert r.reason == "duration reached" and r.times[-1] == pytest.approx(40.0)  # > one 31.4 s lap
+
+
+def test_backing_out_of_an_open_path_is_a_failure_not_completion():
+    from paths import get_path
+
+    unicycle = get_vehicle("unicycle")
+    line = get_path("line:length=50")
+    r = simulate(
+        unicycle,
+        line,
+        make_controller("tfl", unicycle, line),
+        initial=InitialCondition(s=1.0, heading_offset=2.0),
+        options=SimulationOptions(backend="ode", control_period=0.01),
+    )
+    assert r.status == "failed" and ("start" in r.reason or "singular" in r.reason), r.reason

@@ -35,6 +35,34 @@ def parse_params(items: Sequence[str]) -> dict[str, float]:
     return params
 
 
+def parse_numbers(text: str, *, option: str, example: str) -> list[float]:
+    """``"6,7,8"`` -> ``[6.0, 7.0, 8.0]``; raises :class:`UsageError` naming ``option``."""
+    try:
+        return [float(item) for item in text.split(",")]
+    except ValueError:
+        raise UsageError(f"{option} {text!r}: write comma-separated numbers, e.g. {option} {example}") from None
+
+
+def positive(text: str) -> float:
+    """An argparse type: a positive finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return value
+
+
+def _check_writable(out: str) -> None:
+    import os
+    from pathlib import Path
+
+    folder = Path(out).parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise OSError(f"cannot write {out}: {folder} is not a writable directory; pick another --out")
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from controllers import make_controller
     from tflsim.metrics import metrics
@@ -42,11 +70,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     vehicle = get_vehicle(args.vehicle, **parse_params(args.param))
     path = get_path(args.path)
-    options = {} if args.gains is None else {"gains": [float(k) for k in args.gains.split(",")]}
+    options = {} if args.gains is None else {"gains": parse_numbers(args.gains, option="--gains", example="6,7,8")}
     if args.controller == "tfl" and vehicle.name == "trailer":
         options.update(relative_degree=3, implicit="graph" if "graph" in path.implicit_kinds else "distance")
     controller = make_controller(args.controller, vehicle, path, **options)
-    state = None if args.state is None else tuple(float(v) for v in args.state.split(","))
+    state = None if args.state is None else tuple(parse_numbers(args.state, option="--state", example="0,0,0,0"))
+    if args.out:
+        _check_writable(args.out)  # before the run, not after it
     initial = InitialCondition(s=args.start, offset=args.offset, heading_offset=args.heading_offset, state=state)
     run_options = SimulationOptions(
         backend=args.backend, duration=args.duration, laps=args.laps, control_period=args.control_period
@@ -138,6 +168,22 @@ def _print_metrics(values: dict[str, float]) -> None:
         print(f"  {key:22s} {values[key]:.6g}")
 
 
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """Turn SIGTERM and SIGHUP into KeyboardInterrupt meanwhile, so cleanup runs as on Ctrl-C."""
+    import signal
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = {s: signal.signal(s, interrupt) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def _cmd_play(args: argparse.Namespace) -> int:
     from tflsim.playback import plot_recording, summarize
     from tflsim.viewer import LOOPBACK, WebViewer, has_display, open_native
@@ -166,8 +212,8 @@ def _cmd_play(args: argparse.Namespace) -> int:
                 import webbrowser
 
                 webbrowser.open(viewer.url)
-            with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C ends serving, then the server stops
-                viewer.wait(args.timeout)
+            with contextlib.suppress(KeyboardInterrupt), _terminate_as_interrupt():
+                viewer.wait(args.timeout)  # Ctrl-C, SIGTERM or SIGHUP end serving; the server then stops
     elif not (args.summary or args.json or args.plot or headless):
         return open_native(args.file)
     return 0
@@ -301,10 +347,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--offset", type=float, default=0.0, help="initial lateral offset, m (left +)")
     run.add_argument("--heading-offset", type=float, default=0.0, help="initial heading offset, rad")
     run.add_argument("--state", metavar="X1,X2,...", help="explicit initial state")
-    run.add_argument("--duration", type=float, help="simulated time, s (default: one lap / to the end)")
-    run.add_argument("--laps", type=float, default=1.0, help="laps of a closed path (default 1)")
+    run.add_argument("--duration", type=positive, help="simulated time, s (default: one lap / to the end)")
+    run.add_argument("--laps", type=positive, default=1.0, help="laps of a closed path (default 1)")
     run.add_argument("--backend", default="mujoco", choices=["mujoco", "ode"])
-    run.add_argument("--control-period", type=float, default=1e-3, help="s between control updates (default 1 ms)")
+    run.add_argument("--control-period", type=positive, default=1e-3, help="s between control updates (default 1 ms)")
     run.add_argument("--out", default="tflsim-run.rrd", help="Rerun recording to write ('' for none)")
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.set_defaults(func=_cmd_run)

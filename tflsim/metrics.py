@@ -31,7 +31,9 @@ def metrics(result: Result, *, tolerance: float = 0.05) -> dict[str, float]:
       ``invariance_error_m`` (largest |e| of a run started on Gamma*, else nan); ``progress_m``;
       ``completion`` (fraction of the path, or of the requested laps' length); ``lap_time_s``
       (closed paths; nan before a lap); ``mean_speed_mps`` along the path; ``heading_error_rms_rad``;
-      ``u_rms``; ``saturated_steps``; ``singular_steps``; ``max_lateral_slip_mps``; ``steps_per_s``
+      ``u_rms``; ``saturated_steps``; ``singular_steps``; ``max_lateral_slip_mps`` (the largest velocity
+      error of the constraint servos: no-slip and, where the speed is servoed, speed; 0 for ode);
+      ``steps_per_s``
       (control steps per wall-clock second).
     """
     t, e = result.times, result.errors
@@ -52,7 +54,7 @@ def metrics(result: Result, *, tolerance: float = 0.05) -> dict[str, float]:
         "final_error_m": float(e[-1]),
         "invariance_error_m": float(np.max(np.abs(e))) if result.started_on_path else math.nan,
         "progress_m": progress,
-        "completion": min(1.0, progress / result.target_progress) if result.target_progress > 0 else math.nan,
+        "completion": min(1.0, max(0.0, progress / result.target_progress)) if result.target_progress > 0 else math.nan,
         "lap_time_s": lap_time,
         "mean_speed_mps": progress / duration if duration > 0 else math.nan,
         "heading_error_rms_rad": float(np.sqrt(np.mean(result.heading_errors**2))),

@@ -57,7 +57,7 @@ PLOTS = {
 TRANSVERSE = "plots/transverse"
 COLUMNS = "data/columns"
 #: Result fields (1-D) packed into :data:`COLUMNS`, before the state and output point.
-_PACKED = ("progress", "path_s", "max_slip", "saturated", "singular")
+_PACKED = ("times", "progress", "path_s", "max_slip", "saturated", "singular")  # times: the timeline keeps ns
 _TRAIL_SEGMENT = 200  # samples per trail segment: O(N * segment) points, not O(N^2)
 
 
@@ -176,7 +176,8 @@ def write_recording(
             }
             if properties:
                 rec.send_property("run", rr.AnyValues(**{k: str(v) for k, v in properties.items()}))
-            # Last, so a file cut short lacks it and is refused rather than read as a shorter run.
+            # Last, after everything else is on disk, so a file cut short lacks it and is refused.
+            rec.flush()
             rec.send_property("tflsim", rr.AnyValues(format=FORMAT_VERSION, result=json.dumps(outcome)))
             rec.flush()
         finally:
@@ -201,12 +202,15 @@ def _entities(rrd: str | os.PathLike[str]) -> dict[str, list]:
         raise RecordingError(f"{rrd}: no such file; give the .rrd written by `tflsim run --out`")
     try:
         chunks: dict[str, list] = {}
-        with warnings.catch_warnings():  # rerun warns of a missing footer; the checks below say more
-            warnings.simplefilter("ignore")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
             for chunk in RrdReader(str(rrd)).stream():
                 chunks.setdefault(chunk.entity_path, []).append(chunk.to_record_batch())
     except Exception as error:  # rerun raises its own types for unreadable files
         raise RecordingError(f"{rrd}: not a readable .rrd recording ({error})") from None
+    if any("no footer" in str(w.message) for w in caught):
+        # tflsim writes the footer last: without it the file was cut short.
+        raise RecordingError(f"{rrd}: the file is truncated (no footer); record it again with `tflsim run`")
     return chunks
 
 
@@ -263,7 +267,7 @@ def read_recording(rrd: str | os.PathLike[str]) -> Recording:
     column = {name: packed[:, i] for i, name in enumerate(names)}
     n = outcome["n"]
     result = Result(
-        times=times,
+        times=column["times"],
         states=packed[:, len(_PACKED) : len(_PACKED) + n],
         inputs=series["inputs"],
         errors=series["errors"],

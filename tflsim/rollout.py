@@ -108,8 +108,9 @@ class Plant:
             slip = float(np.max(np.abs(self.physics.constraint_error(data, targets=self._targets))))
             return slip, bool(self._warnings.any())
         dt = self.period / self.substeps
-        for _ in range(self.substeps):
-            self.x = rk4_step(self._twin, self.x, u, dt)
+        with np.errstate(all="ignore"):  # a diverging state is reported by the caller, not warned
+            for _ in range(self.substeps):
+                self.x = rk4_step(self._twin, self.x, u, dt)
         return 0.0, False
 
 
@@ -203,23 +204,25 @@ class Rollout:
         """The state as a controller sees it (with any measurement noise), (n,)."""
         return self.disturbances.measure(self.plant.x, self.vehicle, self.rng)
 
-    def log(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> None:
-        """Append the row of the current state with the input ``u`` applied from now (NaN: none)."""
-        self.rows.append(
-            _Row(
-                self.t,
-                self.plant.x,
-                u,
-                self.projection.distance,
-                self.progress,
-                saturated,
-                singular,
-                self.slip,
-                self.y,
-                self.projection.s,
-                xi,
-            )
+    def row(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> _Row:
+        """The row of the current state with the input ``u`` applied from now (NaN: none)."""
+        return _Row(
+            self.t,
+            self.plant.x,
+            u,
+            self.projection.distance,
+            self.progress,
+            saturated,
+            singular,
+            self.slip,
+            self.y,
+            self.projection.s,
+            xi,
         )
+
+    def log(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> None:
+        """Append :meth:`row` to the log."""
+        self.rows.append(self.row(u, saturated=saturated, singular=singular, xi=xi))
 
     def apply(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> str:
         """Log the current row with input ``u``, advance one period; returns ``""`` or why it diverged."""
@@ -254,15 +257,18 @@ class Rollout:
         return ""
 
     def completed(self, laps: float) -> str:
-        """Why the run is complete (``laps`` of a closed path, or an open path's end), else ``""``."""
+        """Why the run is complete (``laps`` of a closed path, or an open path's far end), else ``""``."""
         if self.path.closed:
             return f"completed {laps:g} lap(s)" if self.progress >= laps * self.path.length - 1e-9 else ""
-        ended = self.progress >= self.target_progress - 1e-9 or (self.step_count and self.projection.at_end)
+        beyond_far_end = self.projection.at_end and self.projection.s >= self.path.length / 2
+        ended = self.progress >= self.target_progress - 1e-9 or beyond_far_end
         return "reached the end of the path" if ended else ""
 
     def left_tube(self) -> str:
-        """Why the output point is out of the path's tube, else ``""``."""
+        """Why the output point is out of the path's tube (or back before an open path's start), else ``""``."""
         e = abs(self.projection.distance)
         if e >= self.path.tube_radius:
             return f"left the path's tube (|e| = {e:.3g} m) at t = {self.t:.3f} s"
+        if self.projection.at_end and self.projection.s < self.path.length / 2:
+            return f"went back past the start of the open path at t = {self.t:.3f} s"
         return ""

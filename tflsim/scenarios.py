@@ -6,7 +6,8 @@ see the same disturbance:
 
 =================  ===========================================================================
 ``stall``          the speed drops to ``speed`` x nominal from ``start`` for ``duration`` s
-                   (the tracking-versus-regulation test; ``speed`` > 0: the twins have no v = 0)
+                   (the tracking-versus-regulation test; ``speed`` > 0: the twins have no v = 0);
+                   ``measured=1`` tells the controllers the speed (``Controller.observe_speed``)
 ``gusts``          sideways pushes of ``size`` m across the path every ``every`` s from ``start``
                    (sign drawn at random: impulses against the no-slip constraints)
 ``noise``          Gaussian measurement noise: ``position`` m on the position states, ``heading``
@@ -50,6 +51,10 @@ class Scenario:
         """Speed over nominal at time ``t`` (s)."""
         return 1.0
 
+    def measured_speed_factor(self, t: float) -> float:
+        """The speed factor the controllers are told at ``t`` (1: they assume nominal speed)."""
+        return 1.0
+
     def push(self, t: float, dt: float, rng: np.random.Generator) -> float:
         """Sideways displacement (m, left of the path positive) applied during ``[t, t + dt)``."""
         return 0.0
@@ -73,15 +78,20 @@ class Stall(Scenario):
     start: float = 10.0
     duration: float = 5.0
     speed: float = 0.2
+    measured: float = 0.0
 
     name = "stall"
 
     def __post_init__(self) -> None:
         _check(self.start >= 0 and self.duration > 0, "stall: start must be >= 0 s and duration > 0 s")
         _check(0 < self.speed <= 1, f"stall: speed is a fraction of the nominal speed in (0, 1], got {self.speed}")
+        _check(self.measured in (0.0, 1.0), f"stall: measured is 0 or 1, got {self.measured}")
 
     def speed_factor(self, t: float) -> float:
         return self.speed if self.start <= t < self.start + self.duration else 1.0
+
+    def measured_speed_factor(self, t: float) -> float:
+        return self.speed_factor(t) if self.measured else 1.0
 
 
 @dataclass(frozen=True)
@@ -187,6 +197,9 @@ class Disturbances(Scenario):
 
     def speed_factor(self, t: float) -> float:
         return math.prod(part.speed_factor(t) for part in self.parts)
+
+    def measured_speed_factor(self, t: float) -> float:
+        return math.prod(part.measured_speed_factor(t) for part in self.parts)
 
     def push(self, t: float, dt: float, rng: np.random.Generator) -> float:
         return sum(part.push(t, dt, rng) for part in self.parts)

@@ -34,7 +34,7 @@ class InitialCondition:
     Attributes:
       s: arc length of the start on the path, m.
       offset: lateral offset of the output point, m (left positive).
-      heading_offset: added to the heading state(s), rad.
+      heading_offset: added to the heading state(s), rad: the vehicle turns about its output point.
       state: an explicit state instead (n,), overriding the others.
     """
 
@@ -58,9 +58,13 @@ class InitialCondition:
         heading = math.atan2(f["T"][1], f["T"][0])
         x = vehicle.state_on_path(path.position(np.array(self.s)), heading, float(f["kappa"]))
         x[:2] += self.offset * np.asarray(f["N"])  # shift the whole vehicle sideways
-        for i, state in enumerate(vehicle.spec.states):
-            if state.unit == "rad" and "heading" in state.description:
-                x[i] += self.heading_offset
+        if self.heading_offset:
+            y = vehicle.output(x)
+            for i, state in enumerate(vehicle.spec.states):
+                if state.unit == "rad" and "heading" in state.description:
+                    x[i] += self.heading_offset
+            # Turn the vehicle about its output point (a trailer's axle would otherwise swing by L dtheta).
+            x[:2] += y - vehicle.output(x)
         return x
 
 
@@ -137,7 +141,9 @@ def simulate(
         if on_progress is not None and rollout.step_count % 1000 == 0:
             on_progress(min(1.0, max(t / duration, rollout.progress / target if target > 0 else 0.0)))
         # Completion first: past an open path's end the laws are undefined, which is no failure.
-        reason = rollout.completed(options.laps) or ("duration reached" if t >= duration - 1e-9 else "")
+        # A given duration runs its full time on a closed path (laps only bound the default).
+        laps_done = rollout.completed(options.laps) if options.duration is None or not path.closed else ""
+        reason = laps_done or ("duration reached" if t >= duration - 1e-9 else "")
         if reason:
             rollout.log(math.nan)
             break
@@ -146,6 +152,7 @@ def simulate(
             status = "failed"
             rollout.log(math.nan)
             break
+        controller.observe_speed(rollout.disturbances.measured_speed_factor(t))
         out = controller.control(rollout.measured_state(), t)
         if out.singular:
             status, reason = "failed", f"controller singular at t = {t:.3f} s"

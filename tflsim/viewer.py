@@ -84,11 +84,20 @@ def open_native(rrd: str | os.PathLike[str]) -> int:
 def port_free(port: int, bind: str = LOOPBACK) -> bool:
     """Whether TCP ``port`` can be bound on ``bind``."""
     with socket.socket(socket.AF_INET6 if ":" in bind else socket.AF_INET) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as servers do: TIME-WAIT is free
         try:
             probe.bind((bind, port))
         except OSError:
             return False
     return True
+
+
+def _die_with_parent() -> None:
+    """In the child (Linux): get SIGTERM when tflsim dies, so no server outlives it."""
+    import ctypes
+    import signal
+
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
 class WebViewer:
@@ -129,28 +138,38 @@ class WebViewer:
     def start(self) -> str:
         """Start the server; returns the viewer URL. Raises :class:`ViewerError` if it does not come up."""
         self._config = _private_config()
-        env = self._config.__enter__()
-        command = [
-            *_rerun_command(),
-            "--web-viewer",
-            "--bind",
-            self.bind,
-            "--web-viewer-port",
-            str(self.port),
-            "--port",
-            str(self.grpc_port),
-            "--renderer",
-            "webgl",
-            str(self.rrd),
-        ]
-        env = {**env, "BROWSER": "true"}  # the viewer must not open a browser unless asked (--open)
-        self._process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        found = threading.Event()
-        threading.Thread(target=self._drain, args=(found,), daemon=True).start()
-        if not found.wait(self.startup_timeout) or self.url is None:
-            tail = " | ".join(self._log[-3:])
-            self.stop()
-            raise ViewerError(f"the Rerun web viewer did not start within {self.startup_timeout:g} s: {tail}")
+        try:
+            env = self._config.__enter__()
+            command = [
+                *_rerun_command(),
+                "--web-viewer",
+                "--bind",
+                self.bind,
+                "--web-viewer-port",
+                str(self.port),
+                "--port",
+                str(self.grpc_port),
+                "--renderer",
+                "webgl",
+                str(self.rrd),
+            ]
+            env = {**env, "BROWSER": "true"}  # the viewer must not open a browser unless asked (--open)
+            self._process = subprocess.Popen(
+                command,
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+                preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+            )
+            found = threading.Event()
+            threading.Thread(target=self._drain, args=(found,), daemon=True).start()
+            if not found.wait(self.startup_timeout) or self.url is None:
+                tail = " | ".join(self._log[-3:])
+                raise ViewerError(f"the Rerun web viewer did not start within {self.startup_timeout:g} s: {tail}")
+        except BaseException:
+            self.stop()  # also on Ctrl-C while starting
+            raise
         return self.url
 
     def _drain(self, found: threading.Event) -> None:

@@ -1,0 +1,348 @@
+"""Gymnasium environments: one vehicle following a path, stepped by the simulator's own core.
+
+Registered ids (after ``import tflsim``, or ``gymnasium.make("tflsim:tflsim/Car-v0")``):
+``tflsim/<Vehicle>-v0`` for every registered vehicle: ``tflsim/Unicycle-v0``, ``tflsim/Car-v0``,
+``tflsim/Hovercraft-v0``, ``tflsim/Trailer-v0``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from controllers.tfl import TFLController
+from models import PhysicsOptions, VehiclePhysics, get_vehicle
+from paths import Path, get_path
+from tflsim.result import Result, build_result
+from tflsim.rollout import Rollout
+from tflsim.scenarios import get_scenario
+from tflsim.simulation import InitialCondition
+
+#: Each vehicle's default path: the thesis's, or a closed one of the vehicle's size.
+DEFAULT_PATHS = {
+    "unicycle": "circle:radius=5",
+    "car": "indy",
+    "hovercraft": "ontario",
+    "trailer": "sine",
+}
+
+
+class PathFollowingEnv(gym.Env):
+    """A vehicle of the thesis following a path; the action is the vehicle's input ``u``.
+
+    ## Action space
+
+    ``Box(-u_max, u_max, (1,), float64)``: the input of the vehicle (``vehicle.spec.input``):
+    yaw rate (unicycle, trailer; rad/s), steering rate (car; rad/s), yaw torque (hovercraft; N m).
+
+    ## Observation space
+
+    ``Box(-inf, inf, (3 + K + r [+ n],), float64)``, from the state as measured (with any noise):
+
+    ======  ==============================================================  ======
+    index   observation                                                     unit
+    ======  ==============================================================  ======
+    0       signed cross-track error of the output point (left +)           m
+    1       heading error: direction of the output point's motion minus     rad
+            the path's tangent at its closest point, in (-pi, pi]
+    2       speed of the output point                                       m/s
+    3..     path curvature at the K look-ahead distances ahead of the       1/m
+            closest point (``lookahead``, m; clamped to an open path's end;
+            interpolated from a table every 0.5 m or finer)
+    ..      transverse coordinates xi_1..xi_r = (alpha, L_f alpha, ...)      m, m/s,
+            of the TFL law (alpha: signed distance; the trailer's r = 3      m/s^2
+            is Remark 4.4.2's approximation)
+    ..      the raw state x (only with ``include_state=True``)              per state
+    ======  ==============================================================  ======
+
+    ## Rewards
+
+    Per step of ``control_period`` dt: ``progress_weight * ds - (error_weight * e^2 +
+    effort_weight * u^2) * dt``, ds the arc length gained (m), e the cross-track error (m).
+
+    ## Starting state
+
+    On the path, then offset sideways by ``U(-a, a)`` m, ``a = min(offset_range, tube / 2)``,
+    and in heading by ``U(-heading_range, heading_range)`` rad; at arc length ``U(0, L)`` on a
+    closed path (``random_start=True``), else 0. ``reset(options={"s": .., "offset": ..,
+    "heading_offset": .., "state": (..)})`` sets them exactly. The same seed gives the same episode.
+
+    ## Episode end
+
+    Terminated: the output point leaves the path's tube, the state leaves its valid set
+    (singular), or the simulation diverges. Truncated: the end of an open path, or
+    ``time_limit`` s (default 1.5 x the path's length at the vehicle's speed).
+
+    Args:
+      vehicle: a registered vehicle name. vehicle_params: its parameters (SI).
+      path: a path spec or a :class:`paths.Path`; default per vehicle (:data:`DEFAULT_PATHS`).
+      backend: ``"mujoco"`` or ``"ode"``. control_period: s. physics: MuJoCo options.
+      scenario: disturbances (``tflsim.scenarios.get_scenario`` spec).
+      lookahead: curvature look-ahead distances, m (default 0, 1, 2, 4 x the vehicle's
+        path speed x 1 s).
+      include_state, include_transverse: observation parts.
+      render_mode: ``"rgb_array"`` (MuJoCo's offscreen renderer, a top view following the
+        vehicle) or ``"rerun"`` (each episode written to ``rrd_path``, formatted with ``episode``).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "rerun"], "render_fps": 30}
+
+    def __init__(
+        self,
+        vehicle: str = "car",
+        path: str | Path | None = None,
+        *,
+        vehicle_params: dict[str, float] | None = None,
+        backend: str = "mujoco",
+        control_period: float = 0.01,
+        physics: PhysicsOptions = PhysicsOptions(),
+        scenario: str = "none",
+        time_limit: float | None = None,
+        offset_range: float = 1.0,
+        heading_range: float = 0.1,
+        random_start: bool = True,
+        progress_weight: float = 1.0,
+        error_weight: float = 1.0,
+        effort_weight: float = 0.01,
+        lookahead: Sequence[float] | None = None,
+        include_state: bool = False,
+        include_transverse: bool = True,
+        render_mode: str | None = None,
+        rrd_path: str = "tflsim-episode-{episode}.rrd",
+        render_size: tuple[int, int] = (480, 640),
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        if not control_period > 0:
+            raise ValueError(f"control_period must be > 0 s, got {control_period!r}")
+        self.vehicle = get_vehicle(vehicle, **(vehicle_params or {}))
+        self.path = get_path(path if path is not None else DEFAULT_PATHS.get(vehicle, self.vehicle.spec.analysis_path))
+        self.rollout = Rollout(
+            self.vehicle,
+            self.path,
+            backend=backend,
+            period=control_period,
+            physics=physics,
+            disturbances=get_scenario(scenario),
+        )
+        self.control_period = control_period
+        self.render_mode, self.rrd_path, self.render_size = render_mode, rrd_path, render_size
+        self.offset_range, self.heading_range, self.random_start = offset_range, heading_range, random_start
+        self.weights = (progress_weight, error_weight, effort_weight)
+        self.include_state, self.include_transverse = include_state, include_transverse
+        on_path = InitialCondition().resolve(self.vehicle, self.path)
+        self.nominal_speed = float(np.linalg.norm(self.vehicle.output_velocity(on_path)))
+        self.lookahead = np.asarray(
+            lookahead if lookahead is not None else [0.0, 1.0, 2.0, 4.0] * np.array(self.nominal_speed), dtype=float
+        )
+        # Curvature ahead from a table every <= 0.5 m (linear interpolation): an exact
+        # arc-length inversion per look-ahead point would cost more than the physics.
+        self._curvature_s = np.linspace(0.0, self.path.length, max(64, int(self.path.length / 0.5) + 1))
+        self._curvature = self.path.curvature(self._curvature_s)
+        self.time_limit = time_limit if time_limit is not None else 1.5 * self.path.length / self.nominal_speed
+        self._lower, self._upper = self.vehicle.state_bounds()
+        self._transverse = None
+        if include_transverse:
+            degree = 3 if vehicle == "trailer" else None
+            self._transverse = TFLController(self.vehicle, self.path, relative_degree=degree)
+        limit = self.vehicle.input_limit
+        # float64: an action is applied exactly as given (a controller acting through the env
+        # reproduces tflsim run bit for bit).
+        self.action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
+        size = 3 + len(self.lookahead) + (self._transverse.law.relative_degree if self._transverse else 0)
+        size += self.vehicle.n if include_state else 0
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / control_period))}
+        self.episode = 0
+        self._renderer = None
+        self._ended = True
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self._finish_recording()
+        options = dict(options or {})
+        unknown = set(options) - {"s", "offset", "heading_offset", "state"}
+        if unknown:
+            raise ValueError(f"reset options {sorted(unknown)} unknown; use s, offset, heading_offset or state")
+        a = min(self.offset_range, self.path.tube_radius / 2)
+        drawn = {
+            "offset": float(self.np_random.uniform(-a, a)),
+            "heading_offset": float(self.np_random.uniform(-self.heading_range, self.heading_range)),
+            "s": float(self.np_random.uniform(0.0, self.path.length))
+            if self.path.closed and self.random_start
+            else 0.0,
+        }
+        state = options.pop("state", None)
+        initial = InitialCondition(**{**drawn, **options}, state=None if state is None else tuple(state))
+        self.initial = initial
+        self.rollout.seed = int(self.np_random.integers(2**63 - 1))
+        self.rollout.reset(initial.resolve(self.vehicle, self.path))
+        if self._transverse is not None:
+            self._transverse.reset()
+        self.episode += 1
+        self._ended, self._reason, self._failed = False, "", False
+        self._measured = self.rollout.measured_state()
+        return self._observation(), self._info("")
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self._ended:
+            raise RuntimeError("the episode has ended; call reset() first")
+        u = float(
+            np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -self.vehicle.input_limit, self.vehicle.input_limit)
+        )
+        before = self.rollout.progress
+        reason = self.rollout.apply(u)
+        terminated = bool(reason)
+        truncated = False
+        if not reason:
+            reason = self.rollout.left_tube()
+            if not reason and (np.any(self.rollout.x < self._lower) or np.any(self.rollout.x > self._upper)):
+                reason = f"state left its valid set (singular) at t = {self.rollout.t:.3f} s"
+            terminated = bool(reason)
+        if not reason:
+            reason = "" if self.path.closed else self.rollout.completed(1.0)
+            if not reason and self.rollout.t >= self.time_limit - 1e-9:
+                reason = "time limit"
+            truncated = bool(reason)
+        w_progress, w_error, w_effort = self.weights
+        e = self.rollout.projection.distance if not terminated or math.isfinite(self.rollout.projection.distance) else 0
+        reward = (
+            w_progress * (self.rollout.progress - before) - (w_error * e * e + w_effort * u * u) * self.control_period
+        )
+        self._measured = self.rollout.measured_state() if not (terminated and "diverged" in reason) else self.rollout.x
+        if terminated or truncated:
+            self._ended = True
+            self.rollout.log(math.nan)
+            self._reason, self._failed = reason, terminated
+            self._finish_recording()
+        return self._observation(), float(reward), terminated, truncated, self._info(reason)
+
+    def episode_result(self) -> Result:
+        """The episode so far as a :class:`~tflsim.result.Result` (the simulator's type)."""
+        rows = self.rollout.rows if self._ended else [*self.rollout.rows, self.rollout.row(math.nan)]
+        return build_result(
+            rows,
+            self.path,
+            target_progress=self.path.length if self.path.closed else self.rollout.target_progress,
+            started_on_path=self.initial.on_path,
+            status="failed" if self._failed else "ok",
+            reason=self._reason or "running",
+            wall_time=math.nan,
+        )
+
+    # ------------------------------------------------------------------ observation
+    def _observation(self) -> np.ndarray:
+        x = self._measured
+        y = self.vehicle.output(x)
+        projection = self.path.project(y, hint=self.rollout.projection) if x is not self.rollout.x else None
+        projection = projection or self.rollout.projection
+        velocity = self.vehicle.output_velocity(x)
+        ahead = projection.s + self.lookahead
+        ahead = np.mod(ahead, self.path.length) if self.path.closed else np.clip(ahead, 0.0, self.path.length)
+        curvatures = np.interp(ahead, self._curvature_s, self._curvature)
+        tx, ty = projection.tangent
+        heading_error = math.atan2(tx * velocity[1] - ty * velocity[0], tx * velocity[0] + ty * velocity[1])
+        parts = [[projection.distance, heading_error, float(np.hypot(*velocity))], curvatures]
+        if self._transverse is not None:
+            xi, _, _, _ = self._transverse.transverse(x)
+            parts.append(np.nan_to_num(np.asarray(xi, dtype=float), nan=0.0, posinf=0.0, neginf=0.0))
+        if self.include_state:
+            parts.append(x)
+        return np.concatenate([np.asarray(p, dtype=float).reshape(-1) for p in parts])
+
+    def _info(self, reason: str) -> dict[str, Any]:
+        return {
+            "state": self._measured.copy(),
+            "true_state": self.rollout.x.copy(),
+            "time": self.rollout.t,
+            "s": self.rollout.projection.s,
+            "progress": self.rollout.progress,
+            "cross_track_error": self.rollout.projection.distance,
+            "reason": reason,
+        }
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._render_physics = VehiclePhysics.build(self.vehicle)
+            height, width = self.render_size
+            model = self._render_physics.model
+            model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+            model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+            try:
+                self._renderer = mujoco.Renderer(model, height, width)
+            except Exception as error:  # no OpenGL context: name the fix
+                raise RuntimeError(
+                    f"MuJoCo cannot render here ({error}); without a display set MUJOCO_GL=osmesa (Debian: "
+                    "apt install libosmesa6) or MUJOCO_GL=egl before importing mujoco, or import tflsim first"
+                ) from None
+            self._render_data = mujoco.MjData(model)
+            self._polyline = self.path.polyline()
+            self._camera = mujoco.MjvCamera()
+            self._camera.elevation, self._camera.azimuth = -90.0, 90.0
+            self._camera.distance = 6.0 * float(model.stat.extent)
+        physics, data = self._render_physics, self._render_data
+        physics.state_map.write(data, self.rollout.x, np.zeros(self.vehicle.n))
+        mujoco.mj_forward(physics.model, data)
+        y = self.vehicle.output(self.rollout.x)
+        self._camera.lookat[:] = [y[0], y[1], 0.0]
+        self._renderer.update_scene(data, camera=self._camera)
+        self._draw_path(y, radius=self._camera.distance)
+        return self._renderer.render()
+
+    def _draw_path(self, centre: np.ndarray, *, radius: float) -> None:
+        scene = self._renderer.scene
+        near = np.flatnonzero(np.hypot(*(self._polyline - centre).T) < radius)
+        width = 0.004 * self._camera.distance
+        for i in near:
+            if i + 1 >= len(self._polyline) or scene.ngeom >= scene.maxgeom:
+                continue
+            geom = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(
+                geom,
+                mujoco.mjtGeom.mjGEOM_CAPSULE,
+                np.zeros(3),
+                np.zeros(3),
+                np.eye(3).ravel(),
+                np.array([0.1, 0.3, 0.9, 1.0], dtype=np.float32),
+            )
+            a, b = self._polyline[i], self._polyline[i + 1]
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, width, np.r_[a, 0.01], np.r_[b, 0.01])
+            scene.ngeom += 1
+
+    def _finish_recording(self) -> None:
+        if self.render_mode != "rerun" or not getattr(self, "initial", None) or not self.rollout.rows:
+            return
+        if getattr(self, "_recorded_episode", None) == self.episode:
+            return
+        from tflsim.recording import write_recording
+
+        self._recorded_episode = self.episode
+        properties = {
+            "vehicle": self.vehicle.name,
+            "path": self.path.name,
+            "controller": "gymnasium agent",
+            "episode": self.episode,
+            "backend": self.rollout.plant.backend,
+        }
+        write_recording(
+            self.episode_result(),
+            self.path,
+            self.rrd_path.format(episode=self.episode),
+            vehicle=self.vehicle,
+            properties=properties,
+        )
+
+    def close(self) -> None:
+        self._finish_recording()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
