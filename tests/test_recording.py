@@ -70,9 +70,10 @@ def test_recording_holds_the_path_and_the_vehicle_outline(rrd):
     assert np.allclose(np.hypot(*polyline.T), 100.0, atol=1e-3)  # float32 storage
     outlines = [c for c in rr.chunk.RrdReader(str(rrd)).stream() if c.entity_path == "/world/vehicle"]
     batch = outlines[0].to_record_batch()
-    first = batch.column("LineStrips2D:strips").to_pylist()[0]
+    first = batch.column("LineStrips3D:strips").to_pylist()[0]
     assert len(first) == 5  # chassis and four wheels
     chassis = np.array(first[0])
+    assert np.all(chassis[:, 2] == 0.0)  # drawn on the ground plane
     # Started 0.5 m left of the circle at s = 0, (100, 0), heading +y: the 18 m chassis spans y in [-1.5, 16.5].
     assert chassis[:, 1].min() == pytest.approx(-1.5, abs=0.05) and chassis[:, 1].max() == pytest.approx(16.5, abs=0.05)
     assert len(batch) == pytest.approx(3.0 / 0.05 + 1, abs=1)  # pose rate 20 Hz

@@ -3,6 +3,7 @@
 Layout (entity paths; ``sim_time`` is the timeline):
 
 ==========================  ======================================================
+``world``                   ground-plane frame, z up (static)
 ``world/path``              the path, static
 ``world/vehicle``           top-view outline of every vehicle geom (pose rate)
 ``world/trail/<k>``         the output point's trail, in segments (pose rate)
@@ -61,11 +62,28 @@ _PACKED = ("times", "progress", "path_s", "max_slip", "saturated", "singular")  
 _TRAIL_SEGMENT = 200  # samples per trail segment: O(N * segment) points, not O(N^2)
 
 
-def blueprint() -> rrb.Blueprint:
-    """The default layout: the top view beside the error, input, transverse and speed plots."""
+def _flat(points: np.ndarray) -> np.ndarray:
+    """(..., 2) ground-plane points as (..., 3) with z = 0."""
+    return np.concatenate([points, np.zeros((*points.shape[:-1], 1))], axis=-1)
+
+
+def blueprint(bounds: np.ndarray) -> rrb.Blueprint:
+    """The default layout: the top view beside the error, input, transverse and speed plots.
+
+    Args:
+      bounds: (2, 2) lower and upper corner of the path's bounding box, m.
+
+    The top view is a 3D view looking straight down with +y up the screen (rerun's 2D views
+    draw +y downwards, which would mirror the path and swap left and right of it).
+    """
+    centre = bounds.mean(axis=0)
+    height = 1.2 * float(np.max(bounds[1] - bounds[0])) + 1.0
+    eye = rrb.archetypes.EyeControls3D(
+        position=[centre[0], centre[1], height], look_target=[centre[0], centre[1], 0.0], eye_up=[0.0, 1.0, 0.0]
+    )
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial2DView(name="Top view", origin="/world"),
+            rrb.Spatial3DView(name="Top view", origin="/world", eye_controls=eye),
             rrb.Vertical(
                 rrb.TimeSeriesView(name="Cross-track error (m)", origin="/plots/cross_track_error"),
                 rrb.TimeSeriesView(name="Input u", origin="/plots/input"),
@@ -95,11 +113,15 @@ def _send_top_view(rec: rr.RecordingStream, result: Result, vehicle: Vehicle, ro
     rr.send_columns(
         "world/vehicle",
         indexes=[times],
-        columns=rr.LineStrips2D.columns(strips=strips).partition(lengths=[len(outlines)] * len(rows)),
+        columns=rr.LineStrips3D.columns(strips=[_flat(s) for s in strips]).partition(
+            lengths=[len(outlines)] * len(rows)
+        ),
         recording=rec,
     )
     points = result.output_points[rows]
-    rr.send_columns("world/output", indexes=[times], columns=rr.Points2D.columns(positions=points), recording=rec)
+    rr.send_columns(
+        "world/output", indexes=[times], columns=rr.Points3D.columns(positions=_flat(points)), recording=rec
+    )
     # Each trail segment grows row by row, then stays (latest-at): scrubbing back shows the trail so far.
     for segment, first in enumerate(range(0, len(rows), _TRAIL_SEGMENT)):
         last = min(first + _TRAIL_SEGMENT, len(rows) - 1)
@@ -107,7 +129,7 @@ def _send_top_view(rec: rr.RecordingStream, result: Result, vehicle: Vehicle, ro
         rr.send_columns(
             f"world/trail/{segment}",
             indexes=[rr.TimeColumn(TIMELINE, duration=result.times[rows[first : last + 1]])],
-            columns=rr.LineStrips2D.columns(strips=pieces).partition(lengths=[1] * len(pieces)),
+            columns=rr.LineStrips3D.columns(strips=[_flat(p) for p in pieces]).partition(lengths=[1] * len(pieces)),
             recording=rec,
         )
 
@@ -142,8 +164,10 @@ def write_recording(
     with atomic_output(out) as temporary:
         rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
         try:
-            rec.save(str(temporary), default_blueprint=blueprint())
-            rec.log("world/path", rr.LineStrips2D([path.polyline()], colors=[[90, 90, 90]]), static=True)
+            polyline = path.polyline()
+            rec.save(str(temporary), default_blueprint=blueprint(np.array([polyline.min(0), polyline.max(0)])))
+            rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            rec.log("world/path", rr.LineStrips3D([_flat(polyline)], colors=[[90, 90, 90]]), static=True)
             _send_top_view(rec, result, vehicle, _pose_rows(result.times, pose_period))
             times = rr.TimeColumn(TIMELINE, duration=result.times)
             for field, entity in PLOTS.items():
@@ -300,5 +324,5 @@ def _missing(rrd: str | os.PathLike[str], entity: str) -> list:
 def read_path_polyline(rrd: str | os.PathLike[str]) -> np.ndarray:
     """The recorded path as a polyline (m, 2), m."""
     batches = _entities(rrd).get("/world/path") or _missing(rrd, "world/path")
-    strips = batches[-1].column("LineStrips2D:strips").to_pylist()[0]
-    return np.asarray(strips[0], dtype=float)
+    strips = batches[-1].column("LineStrips3D:strips").to_pylist()[0]
+    return np.asarray(strips[0], dtype=float)[:, :2]
