@@ -1,0 +1,158 @@
+"""The gymnasium environments: env checker, seeded determinism, the simulator's numbers through the env."""
+
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import tflsim  # noqa: F401  (registers the ids)
+from controllers import make_controller
+from tflsim.metrics import metrics
+from tflsim.policy import ControllerPolicy
+from tflsim.recording import read_recording
+from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+
+IDS = ["tflsim/Unicycle-v0", "tflsim/Car-v0", "tflsim/Hovercraft-v0", "tflsim/Trailer-v0"]
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_env_checker_passes(env_id):
+    env = gym.make(env_id, render_mode="rgb_array")
+    with pytest.warns(UserWarning):  # gymnasium's advice on unbounded observations and unnormalised actions
+        check_env(env.unwrapped, skip_render_check=False)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8 and frame.std() > 1  # not a blank image
+    env.close()
+
+
+def _episode(env, seed, steps=300):
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    trace = [obs]
+    for _ in range(steps):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample() * 0.2)
+        trace.append(np.r_[obs, reward, terminated, truncated, info["true_state"]])
+        if terminated or truncated:
+            break
+    return trace
+
+
+@pytest.mark.parametrize("scenario", ["none", "noise+gusts:every=0.5,start=0.2"])
+def test_the_same_seed_gives_a_bit_identical_episode(scenario):
+    a = gym.make("tflsim/Car-v0", path="circle:radius=100", scenario=scenario)
+    b = gym.make("tflsim/Car-v0", path="circle:radius=100", scenario=scenario)
+    first, again = _episode(a, 7), _episode(b, 7)
+    assert len(first) == len(again) and all(np.array_equal(x, y) for x, y in zip(first, again))
+    other = _episode(b, 8)
+    assert not np.array_equal(first[0], other[0])  # another seed, another start
+
+
+def test_reset_draws_documented_starts():
+    env = gym.make("tflsim/Car-v0", path="circle:radius=100", offset_range=2.0, heading_range=0.2).unwrapped
+    offsets = []
+    for seed in range(40):
+        obs, _ = env.reset(seed=seed)
+        offsets.append(obs[0])
+        assert abs(env.initial.heading_offset) <= 0.2 and 0.0 <= env.initial.s < env.path.length
+    assert max(np.abs(offsets)) <= 2.0 + 1e-9 and np.std(offsets) > 0.5  # U(-2, 2): std 1.15
+
+
+def test_tfl_through_the_env_equals_tflsim_run():
+    env = gym.make("tflsim/Car-v0", path="circle:radius=150", control_period=1e-3, time_limit=4.0)
+    policy = ControllerPolicy.for_env(env, "tfl")
+    obs, info = env.reset(seed=3, options={"offset": 1.0, "heading_offset": 0.05, "s": 20.0})
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy(obs, info))
+        if terminated or truncated:
+            break
+    assert truncated and info["reason"] == "time limit"
+    through_env = env.unwrapped.episode_result()
+    base = env.unwrapped
+    direct = simulate(
+        base.vehicle,
+        base.path,
+        make_controller("tfl", base.vehicle, base.path),
+        initial=InitialCondition(s=20.0, offset=1.0, heading_offset=0.05),
+        options=SimulationOptions(duration=4.0, control_period=1e-3),
+    )
+    assert np.array_equal(through_env.errors, direct.errors) and np.array_equal(through_env.states, direct.states)
+    a, b = metrics(through_env), metrics(direct)
+    for name in a:
+        if name != "steps_per_s":  # wall clock
+            assert a[name] == pytest.approx(b[name], rel=0, abs=0, nan_ok=True), name
+
+
+def test_leaving_the_tube_terminates_and_an_open_path_end_truncates():
+    env = gym.make("tflsim/Unicycle-v0", path="circle:radius=2", backend="ode", heading_range=0.0)
+    env.reset(seed=0, options={"offset": 0.0, "heading_offset": 1.5})  # heading straight out of the circle
+    for _ in range(1000):
+        _, _, terminated, truncated, info = env.step(np.array([0.0]))
+        if terminated or truncated:
+            break
+    assert terminated and not truncated and "tube" in info["reason"]
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.array([0.0]))
+    line = gym.make("tflsim/Unicycle-v0", path="line:length=5", backend="ode", control_period=0.05)
+    line.reset(seed=0, options={"offset": 0.0, "heading_offset": 0.0})
+    for _ in range(1000):
+        _, _, terminated, truncated, info = line.step(np.array([0.0]))
+        if terminated or truncated:
+            break
+    assert truncated and not terminated and info["reason"] == "reached the end of the path"
+
+
+def test_reward_is_progress_minus_weighted_error_and_effort():
+    env = gym.make(
+        "tflsim/Unicycle-v0",
+        path="line:length=100",
+        backend="ode",
+        control_period=0.1,
+        error_weight=2.0,
+        effort_weight=0.5,
+    )
+    env.reset(seed=0, options={"offset": 0.5, "heading_offset": 0.0})
+    _, reward, _, _, info = env.step(np.array([0.2]))
+    # v = 1 m/s along the line for 0.1 s, a slight turn: progress ~0.1 m, e ~0.5 m.
+    expected = info["progress"] - (2.0 * info["cross_track_error"] ** 2 + 0.5 * 0.2**2) * 0.1
+    assert reward == pytest.approx(expected, rel=1e-12)
+    assert 0.09 < info["progress"] < 0.1001
+
+
+def test_rerun_render_mode_records_each_episode(tmp_path):
+    pattern = str(tmp_path / "episode-{episode}.rrd")
+    env = gym.make("tflsim/Unicycle-v0", path="circle:radius=5", render_mode="rerun", rrd_path=pattern, time_limit=1.0)
+    policy = ControllerPolicy.for_env(env, "tfl")
+    for seed in (0, 1):
+        obs, info = env.reset(seed=seed)
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(policy(obs, info))
+            done = terminated or truncated
+    env.close()
+    files = sorted(p.name for p in tmp_path.iterdir())
+    assert files == ["episode-1.rrd", "episode-2.rrd"]
+    recorded = read_recording(tmp_path / "episode-2.rrd").result
+    assert recorded.times[-1] == pytest.approx(1.0) and recorded.reason == "time limit"
+
+
+def test_module_id_form_works_without_importing_tflsim():
+    code = (
+        "import gymnasium; env = gymnasium.make('tflsim:tflsim/Unicycle-v0', backend='ode'); "
+        "print(env.reset(seed=0)[0].shape)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "(9,)"
+
+
+def test_standard_vector_wrappers_run_the_env():
+    envs = gym.make_vec("tflsim/Car-v0", num_envs=3, vectorization_mode="sync", path="circle:radius=100")
+    obs, _ = envs.reset(seed=0)
+    assert obs.shape == (3, envs.single_observation_space.shape[0])
+    for _ in range(5):
+        obs, rewards, terminated, truncated, _ = envs.step(np.zeros((3, 1)))
+    assert rewards.shape == (3,) and not (terminated | truncated).any() and not np.array_equal(obs[0], obs[1])
+    envs.close()
