@@ -55,6 +55,8 @@ class Controller:
     name: str = ""
     #: Whether the law is a TFL solution (False for baselines and approximations).
     is_tfl: bool = False
+    #: Vehicle names the law applies to; ``None``: every vehicle.
+    applies_to: tuple[str, ...] | None = None
 
     def __init__(self, vehicle: Vehicle, path: Path) -> None:
         self.vehicle = vehicle

@@ -32,14 +32,19 @@ class UnknownControllerError(ValueError):
     """No controller of that name is registered."""
 
 
+def suggest_controller(name: str) -> str:
+    """The message for an unknown controller ``name``, with near names."""
+    close = difflib.get_close_matches(name, list(CONTROLLERS), n=3, cutoff=0.5)
+    hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+    return f"unknown controller {name!r}{hint} (known: {', '.join(CONTROLLERS)})"
+
+
 def make_controller(name: str, vehicle: Vehicle, path: Path, **options) -> Controller:
     """Controller ``name`` for ``vehicle`` on ``path``; ``options`` are the controller's keyword arguments."""
     try:
         cls = CONTROLLERS[name]
     except KeyError:
-        close = difflib.get_close_matches(name, list(CONTROLLERS), n=3, cutoff=0.5)
-        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
-        raise UnknownControllerError(f"unknown controller {name!r}{hint} (known: {', '.join(CONTROLLERS)})") from None
+        raise UnknownControllerError(suggest_controller(name)) from None
     accepted = [p.name for p in inspect.signature(cls.__init__).parameters.values() if p.kind is p.KEYWORD_ONLY]
     for key in options:
         if key not in accepted:
@@ -47,3 +52,22 @@ def make_controller(name: str, vehicle: Vehicle, path: Path, **options) -> Contr
             hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
             raise ValueError(f"controller {name!r} has no option {key!r}{hint} (its options: {', '.join(accepted)})")
     return cls(vehicle, path, **options)
+
+
+def controller_defaults(name: str, vehicle: Vehicle, path: Path) -> dict[str, object]:
+    """Options the CLI and the benchmark add to ``name`` for ``vehicle`` on ``path``.
+
+    TFL on a vehicle whose path constraint has no relative degree on the path (the
+    1-trailer, Section 4.4.3) becomes the approximate law of Remark 4.4.2
+    (``relative_degree=3``, flagged ``is_tfl = False``), with the path's graph form
+    where it has one, as the thesis does.
+    """
+    if name == "tfl" and vehicle.name == "trailer":
+        return {"relative_degree": 3, "implicit": "graph" if "graph" in path.implicit_kinds else "distance"}
+    return {}
+
+
+def applicable(name: str, vehicle: Vehicle) -> bool:
+    """Whether controller ``name`` applies to ``vehicle`` (e.g. Stanley only to the car)."""
+    targets = CONTROLLERS[name].applies_to
+    return targets is None or vehicle.name in targets

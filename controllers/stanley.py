@@ -27,11 +27,12 @@ class Stanley(Controller):
     """
 
     name = "stanley"
+    applies_to = ("car",)
 
     def __init__(
         self, vehicle: Vehicle, path: Path, *, gain: float = 0.25, softening: float = 1.0, servo_rate: float = 10.0
     ) -> None:
-        if vehicle.name != "car":
+        if vehicle.name not in self.applies_to:
             raise ValueError(
                 f"stanley is a front-axle steering law and applies to the car, not the {vehicle.name}; "
                 "use pure-pursuit, lqr or tfl"

@@ -188,27 +188,54 @@ class Path:
         """Arc length (m) at one parameter value, in O(1): in [0, length) on a closed path."""
         table = self._table_u_list
         j = min(max(bisect.bisect_right(table, u) - 1, 0), len(table) - 2)
-        z = 2.0 * (u - table[j]) / (table[j + 1] - table[j]) - 1.0
-        c = self._cheb_lists[j]
-        b1 = b2 = 0.0
-        for k in range(len(c) - 1, 0, -1):
-            b1, b2 = 2.0 * z * b1 - b2 + c[k], b1
-        s = self._table_s_list[j] + z * b1 - b2 + c[0]
+        s = self._s_in_table(u, j)
         return s - self.length if self.closed and s >= self.length else s
 
     def u_of_s(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Parameter and segment at arc lengths ``s`` (...), wrapped on closed paths."""
         s = np.asarray(s, dtype=float)
+        if s.ndim == 0:  # one value: Python floats, no array overhead (a controller's query)
+            u, seg = self._u_at(float(s))
+            return np.array(u), np.array(seg)
         s = np.mod(s, self.length) if self.closed else np.clip(s, 0.0, self.length)
         j = np.clip(np.searchsorted(self._table_s, s, side="right") - 1, 0, len(self._table_seg) - 1)
         start, stop = self._table_u[j], self._table_u[j + 1]
         seg = self._table_seg[j]
         u = start + (s - self._table_s[j]) / (self._table_s[j + 1] - self._table_s[j]) * (stop - start)
-        for _ in range(8):  # Newton on s(u) = s; ds/du = speed
+        for _ in range(8):  # Newton on s(u) = s; ds/du = speed; quadratic from the linear guess
             d = self._derivs(u, seg, 1)
             speed = np.hypot(d[..., 1, 0], d[..., 1, 1])
-            u = np.clip(u - (self._s_of_u(u) - s) / speed, start, stop)
+            residual = self._s_of_u(u) - s
+            u = np.clip(u - residual / speed, start, stop)
+            if np.all(np.abs(residual) < 1e-12 * max(1.0, self.length)):
+                break
         return u, seg
+
+    def _u_at(self, s: float) -> tuple[float, int]:
+        """:meth:`u_of_s` for one arc length."""
+        s = s % self.length if self.closed else min(max(s, 0.0), self.length)
+        table_s = self._table_s_list
+        j = min(max(bisect.bisect_right(table_s, s) - 1, 0), len(table_s) - 2)
+        start, stop = self._table_u_list[j], self._table_u_list[j + 1]
+        seg = int(self._table_seg[j])
+        u = start + (s - table_s[j]) / (table_s[j + 1] - table_s[j]) * (stop - start)
+        for _ in range(8):
+            residual = self._s_in_table(u, j) - s
+            _, _, dx, dy, _, _ = self._eval2(u, seg)
+            u = min(max(u - residual / math.hypot(dx, dy), start), stop)
+            if abs(residual) < 1e-12 * max(1.0, self.length):
+                break
+        return u, seg
+
+    def _s_in_table(self, u: float, j: int) -> float:
+        """Arc length at ``u`` within table interval ``j`` (Clenshaw on its Chebyshev series)."""
+        table = self._table_u_list
+        z = 2.0 * (u - table[j]) / (table[j + 1] - table[j]) - 1.0
+        c = self._cheb_lists[j]
+        b1 = b2 = 0.0
+        for k in range(len(c) - 1, 0, -1):
+            b1, b2 = 2.0 * z * b1 - b2 + c[k], b1
+        return self._table_s_list[j] + z * b1 - b2 + c[0]
 
     # -- geometry in arc length ---------------------------------------------------
 

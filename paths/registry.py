@@ -45,8 +45,13 @@ def _data(name: str) -> Waypoints:
         return read_csv(file)
 
 
-def _indy(*, knots: float, degree: float, name: str) -> Path:
-    return spline_through(_data("indy.csv").points, closed=True, degree=int(degree), knots=int(knots), name=name)
+def _indy(*, knots: float, degree: float, scale: float, name: str) -> Path:
+    if not scale > 0:
+        raise PathError(f"path {name!r}: scale must be > 0, got {scale!r}")
+    points = _data("indy.csv").points
+    # Scaled about the circuit's centre: the same shape for vehicles of another size.
+    points = points.mean(axis=0) + scale * (points - points.mean(axis=0))
+    return spline_through(points, closed=True, degree=int(degree), knots=int(knots), name=name)
 
 
 def _shore(file: str) -> Callable[..., Path]:
@@ -94,14 +99,14 @@ def _sine(*, amplitude: float, w: float, wavelength: float, x_start: float, x_en
 NAMED: dict[str, NamedPath] = {
     "indy": NamedPath(
         "Toronto Indy street circuit (2.97 km trace), periodic quartic least-squares spline with 38 knots as in "
-        "the thesis (C^3; cuts corners by up to 12.5 m, 2.89 km)",
-        {"knots": 38, "degree": 4},
+        "the thesis (C^3; cuts corners by up to 12.5 m, 2.89 km); scale=0.02 shrinks it for small vehicles",
+        {"knots": 38, "degree": 4, "scale": 1.0},
         _indy,
     ),
     "indy-fine": NamedPath(
         "Toronto Indy circuit, periodic quintic least-squares spline with 100 knots (C^4; within 6.2 m of "
         "the trace, 2.94 km)",
-        {"knots": 100, "degree": 5},
+        {"knots": 100, "degree": 5, "scale": 1.0},
         _indy,
     ),
     "indy-graph": NamedPath(

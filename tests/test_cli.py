@@ -106,7 +106,7 @@ def test_list_paths(capsys):
     code, out, _ = run(capsys, "list", "paths", "--json")
     assert code == 0
     rows = {r["name"]: r for r in json.loads(out)}
-    assert rows["indy"]["options"] == {"knots": 38, "degree": 4}
+    assert rows["indy"]["options"] == {"knots": 38, "degree": 4, "scale": 1.0}
     assert "sine" in rows and "ontario" in rows
 
 

@@ -90,9 +90,12 @@ def implicit_fd_check(path, y, kind, h=1e-4):
         ]
     )
     assert np.allclose(grad_fd, imp.grad, atol=1e-7)
-    assert np.allclose(hess_fd, imp.hess, atol=1e-6 * max(1.0, np.abs(imp.hess).max()))
+    # The gradient is exact to ~1e-9 (the foot point's accuracy, e.g. across a closed spline's
+    # seam), which a central difference of step h turns into an error of ~1e-9 / h.
+    assert np.allclose(hess_fd, imp.hess, atol=1e-6 * max(1.0, np.abs(imp.hess).max()) + 1e-9 / h)
     # third[i, j, k] = d^3 gamma / dy_i dy_j dy_k; the FD index is the last (k) in ours, first in third_fd.
-    assert np.allclose(np.moveaxis(third_fd, 0, -1), imp.third, atol=1e-5 * max(1e-3, np.abs(imp.third).max()))
+    third_atol = 1e-5 * max(1e-3, np.abs(imp.third).max()) + 1e-9 / h  # the same for the hessian
+    assert np.allclose(np.moveaxis(third_fd, 0, -1), imp.third, atol=third_atol)
     assert np.allclose(imp.third, np.transpose(imp.third, (1, 0, 2)))  # symmetric
     assert np.allclose(imp.third, np.transpose(imp.third, (2, 1, 0)))
 

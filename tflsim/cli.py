@@ -8,16 +8,18 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import sys
 from collections.abc import Callable, Iterator, Sequence
 
-from controllers.registry import UnknownControllerError
+from controllers.registry import UnknownControllerError, controller_defaults
 from models import VEHICLES, ParameterError, build_mjspec, get_vehicle
 from paths import NAMED, PathError, get_path
 from paths.registry import parse_options
 from tflsim import __version__
 from tflsim.atomic import write_text_atomic
+from tflsim.scenarios import ScenarioError
 
 
 class UsageError(Exception):
@@ -71,8 +73,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     vehicle = get_vehicle(args.vehicle, **parse_params(args.param))
     path = get_path(args.path)
     options = {} if args.gains is None else {"gains": parse_numbers(args.gains, option="--gains", example="6,7,8")}
-    if args.controller == "tfl" and vehicle.name == "trailer":
-        options.update(relative_degree=3, implicit="graph" if "graph" in path.implicit_kinds else "distance")
+    options = {**controller_defaults(args.controller, vehicle, path), **options}
     controller = make_controller(args.controller, vehicle, path, **options)
     state = None if args.state is None else tuple(parse_numbers(args.state, option="--state", example="0,0,0,0"))
     if args.out:
@@ -217,6 +218,84 @@ def _cmd_play(args: argparse.Namespace) -> int:
     elif not (args.summary or args.json or args.plot or headless):
         return open_native(args.file)
     return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import csv
+    import io
+    import os
+    from pathlib import Path
+
+    from tflsim.bench import comparison, csv_rows, default_matrix, format_table, run_matrix
+
+    split = lambda text: [item for item in (text or "").split(",") if item] or None  # noqa: E731
+    seeds = (
+        None if args.seeds is None else [int(s) for s in parse_numbers(args.seeds, option="--seeds", example="0,1,2")]
+    )
+    options = {k: v for k, v in (("duration", args.duration), ("control_period", args.control_period)) if v is not None}
+    cases = default_matrix(
+        vehicles=split(args.vehicles),
+        paths=split(args.paths),
+        controllers=split(args.controllers),
+        **({"scenarios": args.scenarios.split(",")} if args.scenarios else {}),
+        **({"seeds": seeds} if seeds is not None else {}),
+        quick=args.quick,
+        backend=args.backend,
+        **options,
+    )
+    if not cases:
+        raise UsageError("the matrix is empty: check --vehicles, --paths and --controllers")
+    _check_names(cases)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.record:
+        cases = [dataclasses.replace(c, record=str(out / f"run-{i:04d}.rrd")) for i, c in enumerate(cases)]
+    workers = args.workers or os.cpu_count() or 1
+    print(f"tflsim bench: {len(cases)} runs on {min(workers, len(cases))} worker(s)", file=sys.stderr)
+    with _progress_bar(enabled=sys.stderr.isatty(), label="bench") as bar:
+        run = run_matrix(cases, workers=workers, on_row=(lambda done, total: bar(done / total)) if bar else None)
+    rows = run.finished
+    table = comparison(rows)
+    write_text_atomic(
+        out / "results.json",
+        json.dumps(
+            {"rows": rows, "comparison": table, "interrupted": run.interrupted, "wall_s": run.wall_s},
+            indent=1,
+            default=str,
+        ),
+    )
+    header, body = csv_rows(rows)
+    text = io.StringIO()
+    writer = csv.writer(text)
+    writer.writerow(header)
+    writer.writerows(body)
+    write_text_atomic(out / "results.csv", text.getvalue())
+    print(format_table(table))
+    failed = sum(r["status"] != "ok" for r in rows)
+    print(
+        f"{len(rows)} of {len(cases)} runs in {run.wall_s:.1f} s ({failed} failed); wrote {out / 'results.json'} "
+        f"and {out / 'results.csv'}"
+    )
+    if run.interrupted:
+        print("tflsim bench: interrupted; the finished rows are kept", file=sys.stderr)
+        return 130
+    return 0
+
+
+def _check_names(cases: list) -> None:
+    """Fail fast (exit 2) on an unknown vehicle, path, controller or scenario in the matrix."""
+    from controllers.registry import CONTROLLERS, suggest_controller
+    from tflsim.scenarios import get_scenario
+
+    for name in {c.vehicle for c in cases}:
+        get_vehicle(name)
+    for spec in {c.path for c in cases}:
+        get_path(spec)
+    for name in {c.controller for c in cases}:
+        if name not in CONTROLLERS:
+            raise UnknownControllerError(suggest_controller(name))
+    for spec in {c.scenario for c in cases}:
+        get_scenario(spec)
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -367,6 +446,21 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--timeout", type=float, help="stop serving after this many seconds (default: Ctrl-C)")
     play.set_defaults(func=_cmd_play)
 
+    bench = sub.add_parser("bench", help="compare controllers over vehicles x paths x scenarios x seeds")
+    bench.add_argument("--vehicles", metavar="A,B", help="default: every vehicle")
+    bench.add_argument("--paths", metavar="P,Q", help="default: each vehicle's thesis path and a closed track")
+    bench.add_argument("--controllers", metavar="A,B", help="default: every applicable controller")
+    bench.add_argument("--scenarios", metavar="S,T", help="default: none, stall, stall:measured=1")
+    bench.add_argument("--seeds", metavar="0,1,2", help="0 starts on the path; others draw the start (default 0,1,2)")
+    bench.add_argument("--duration", type=positive, help="simulated s per run (default 25; --quick 10)")
+    bench.add_argument("--control-period", type=positive, help="s (default 1 ms)")
+    bench.add_argument("--backend", default="mujoco", choices=["mujoco", "ode"])
+    bench.add_argument("--workers", type=int, help="worker processes (default: the core count)")
+    bench.add_argument("--quick", action="store_true", help="a small matrix for a first look (well under a minute)")
+    bench.add_argument("--out", default="bench-results", help="folder for results.json and results.csv")
+    bench.add_argument("--record", action="store_true", help="also keep an .rrd per run in --out")
+    bench.set_defaults(func=_cmd_bench)
+
     lst = sub.add_parser("list", help="list vehicles and their parameters, or the built-in paths")
     lst.add_argument("what", nargs="?", default="vehicles", choices=["vehicles", "paths", "controllers"])
     lst.add_argument("--json", action="store_true")
@@ -397,7 +491,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (UsageError, ParameterError, PathError, UnknownControllerError) as error:
+    except (UsageError, ParameterError, PathError, UnknownControllerError, ScenarioError) as error:
         print(f"tflsim: error: {error}", file=sys.stderr)
         return 2
     except (ValueError, OSError, RuntimeError) as error:

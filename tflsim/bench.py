@@ -1,0 +1,342 @@
+"""The benchmark: a matrix of vehicles x paths x controllers x scenarios x seeds, run in parallel.
+
+Each case is one :func:`tflsim.simulation.simulate` run and becomes one row: its
+parameters, status, reason and metrics. A case never raises (a diverging, singular or
+crashing run is a failed row with its reason), and cases are deterministic: seed 0
+starts on Gamma* (it gives the invariance error), seed k > 0 draws the initial offset
+and heading from ``U(-a, a)`` and ``U(-h, h)`` (``a = min(offset_range, tube / 2)``) and
+seeds the scenario's noise, so the same matrix gives the same numbers (wall-clock
+figures aside).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import math
+import time
+import traceback
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers import CONTROLLERS, make_controller
+from controllers.registry import applicable, controller_defaults
+from models import VEHICLES, Vehicle, get_vehicle
+from paths import Path, get_path
+from tflsim.metrics import metrics
+from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+
+#: Each vehicle's benchmark paths: the thesis's path, then a closed track of the vehicle's size.
+BENCH_PATHS: dict[str, tuple[str, ...]] = {
+    "unicycle": ("circle:radius=1", "indy:scale=0.05"),
+    "car": ("indy-graph", "indy"),
+    "hovercraft": ("ontario-coarse", "indy:scale=0.25"),
+    "trailer": ("sine", "circle:radius=60"),
+}
+DEFAULT_SCENARIOS = ("none", "stall", "stall:measured=1")
+#: Metrics shown in the comparison table (all of them go to results.json / .csv).
+TABLE_METRICS = ("e_rms_m", "e_max_m", "t_converge_s", "invariance_error_m", "completion", "u_rms")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of the matrix.
+
+    Attributes:
+      vehicle, path, controller, scenario: names / specs.
+      seed: 0 starts on Gamma*; k > 0 draws the start (see the module docstring).
+      params: vehicle parameters given (name, value) pairs; defaults for the rest.
+      duration: simulated s (None: a lap, or to an open path's end).
+      control_period: s. backend: ``"mujoco"`` or ``"ode"``.
+      offset_range: m; heading_range: rad (the seeded start's bounds).
+      record: write the run's ``.rrd`` here ("" for none).
+    """
+
+    vehicle: str
+    path: str
+    controller: str
+    scenario: str = "none"
+    seed: int = 0
+    params: tuple[tuple[str, float], ...] = ()
+    duration: float | None = 25.0
+    control_period: float = 1e-3
+    backend: str = "mujoco"
+    offset_range: float = 1.0
+    heading_range: float = 0.1
+    record: str = ""
+
+    @property
+    def label(self) -> str:
+        return f"{self.vehicle}/{self.path}/{self.controller}/{self.scenario}/seed {self.seed}"
+
+
+def default_matrix(
+    *,
+    vehicles: Sequence[str] | None = None,
+    paths: Sequence[str] | None = None,
+    controllers: Sequence[str] | None = None,
+    scenarios: Sequence[str] = DEFAULT_SCENARIOS,
+    seeds: Sequence[int] = (0, 1, 2),
+    quick: bool = False,
+    **case_options: object,
+) -> list[Case]:
+    """The cases of a matrix; every vehicle on its :data:`BENCH_PATHS` with every applicable controller.
+
+    Args:
+      vehicles, paths, controllers: restrict the matrix (paths apply to every vehicle).
+      quick: a first look: the unicycle and the car on their closed tracks, TFL, pure pursuit
+        and tracking, with and without a stall, seed 0, 10 s each.
+      case_options: other :class:`Case` fields (duration, control_period, backend, ...).
+    """
+    if quick:
+        vehicles = vehicles or ("unicycle", "car")
+        controllers = controllers or ("tfl", "pure-pursuit", "tracking")
+        scenarios, seeds = ("none", "stall:start=3,duration=3"), (0,)
+        case_options = {"duration": 10.0, **case_options}
+    cases = []
+    for vehicle_name in vehicles or list(VEHICLES):
+        vehicle = get_vehicle(vehicle_name)
+        known = BENCH_PATHS.get(vehicle_name, (vehicle.spec.analysis_path,))
+        vehicle_paths = paths or (known[-1:] if quick else known)
+        for path in vehicle_paths:
+            for controller in controllers or list(CONTROLLERS):
+                if controller in CONTROLLERS and not applicable(controller, vehicle):
+                    continue
+                for scenario in scenarios:
+                    for seed in seeds:
+                        cases.append(Case(vehicle_name, path, controller, scenario, int(seed), **case_options))
+    return cases
+
+
+@functools.lru_cache(maxsize=32)
+def _path(spec: str) -> Path:
+    return get_path(spec)  # paths are immutable: one per worker process and spec
+
+
+def initial_condition(case: Case, vehicle: Vehicle, path: Path) -> InitialCondition:
+    """The case's start: on Gamma* for seed 0, else drawn from the seed."""
+    if case.seed == 0:
+        return InitialCondition()
+    rng = np.random.default_rng([case.seed, 7])  # independent of the scenario's stream
+    a = min(case.offset_range, path.tube_radius / 2)
+    s = float(rng.uniform(0.0, path.length)) if path.closed else 0.0
+    return InitialCondition(
+        s=s,
+        offset=float(rng.uniform(-a, a)),
+        heading_offset=float(rng.uniform(-case.heading_range, case.heading_range)),
+    )
+
+
+def run_case(case: Case) -> dict[str, object]:
+    """Run one case; never raises. Returns its row (parameters, status, reason, metrics, wall_s)."""
+    start = time.perf_counter()
+    row: dict[str, object] = {**dataclasses.asdict(case), "params": dict(case.params), "is_tfl": None}
+    try:
+        vehicle = get_vehicle(case.vehicle, **dict(case.params))
+        path = _path(case.path)
+        options = controller_defaults(case.controller, vehicle, path)
+        controller = make_controller(case.controller, vehicle, path, **options)
+        initial = initial_condition(case, vehicle, path)
+        result = simulate(
+            vehicle,
+            path,
+            controller,
+            initial=initial,
+            options=SimulationOptions(
+                backend=case.backend,
+                duration=case.duration,
+                control_period=case.control_period,
+                scenario=case.scenario,
+                seed=case.seed,
+            ),
+        )
+        row.update(
+            params=dict(vehicle.params),
+            is_tfl=controller.is_tfl,
+            offset_m=initial.offset,
+            heading_offset_rad=initial.heading_offset,
+            start_s_m=initial.s,
+            status=result.status,
+            reason=result.reason,
+            metrics=metrics(result),
+            rrd=None,
+        )
+        if case.record:
+            from tflsim.recording import write_recording
+
+            properties = {k: v for k, v in row.items() if k not in ("metrics", "record")}
+            row["rrd"] = str(write_recording(result, path, case.record, vehicle=vehicle, properties=properties))
+    except Exception as error:  # a crashing case is a failed row; the others go on
+        where = traceback.extract_tb(error.__traceback__)[-1]
+        row.update(
+            status="failed",
+            reason=f"error: {type(error).__name__}: {error} ({where.filename.rsplit('/', 1)[-1]}:{where.lineno})",
+            metrics={},
+            rrd=None,
+        )
+    row["wall_s"] = time.perf_counter() - start
+    return row
+
+
+@dataclass
+class BenchRun:
+    """The rows of a (possibly interrupted) benchmark, in the matrix's order."""
+
+    cases: list[Case]
+    rows: list[dict[str, object] | None] = field(default_factory=list)
+    interrupted: bool = False
+    wall_s: float = 0.0
+
+    @property
+    def finished(self) -> list[dict[str, object]]:
+        return [r for r in self.rows if r is not None]
+
+
+def run_matrix(
+    cases: Sequence[Case],
+    *,
+    workers: int = 1,
+    on_row: Callable[[int, int], None] | None = None,
+) -> BenchRun:
+    """Run ``cases`` in ``workers`` processes (1: in this process); Ctrl-C keeps the finished rows.
+
+    Args:
+      on_row: called with (rows done, total) after each row.
+    """
+    run = BenchRun(list(cases), [None] * len(cases))
+    start = time.perf_counter()
+    done = 0
+    try:
+        if workers <= 1:
+            for i, case in enumerate(cases):
+                run.rows[i] = run_case(case)
+                done += 1
+                if on_row:
+                    on_row(done, len(cases))
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                pending: dict[Future, int] = {pool.submit(run_case, c): i for i, c in enumerate(cases)}
+                try:
+                    while pending:
+                        finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                        for future in finished:
+                            i = pending.pop(future)
+                            run.rows[i] = _row_of(future, cases[i])
+                            done += 1
+                            if on_row:
+                                on_row(done, len(cases))
+                except BaseException:
+                    for future in pending:
+                        future.cancel()
+                    raise
+    except KeyboardInterrupt:
+        run.interrupted = True
+    run.wall_s = time.perf_counter() - start
+    return run
+
+
+def _row_of(future: Future, case: Case) -> dict[str, object]:
+    try:
+        return future.result()
+    except Exception as error:  # the worker process itself died
+        return {
+            **dataclasses.asdict(case),
+            "params": dict(case.params),
+            "status": "failed",
+            "reason": f"error: worker lost: {type(error).__name__}: {error}",
+            "metrics": {},
+            "rrd": None,
+        }
+
+
+# ---------------------------------------------------------------------------------------- tables
+def comparison(rows: Iterable[dict[str, object]]) -> list[dict[str, object]]:
+    """Per (vehicle, path, scenario, controller): runs, failures and the table metrics.
+
+    e_rms_m, completion, u_rms: mean over the runs that finished ok; e_max_m: the largest;
+    t_converge_s: the median; invariance_error_m: of the undisturbed seed-0 run (started on
+    Gamma*; nan for disturbed scenarios).
+    """
+    groups: dict[tuple, list[dict]] = {}
+    for row in rows:
+        groups.setdefault((row["vehicle"], row["path"], row["scenario"], row["controller"]), []).append(row)
+    table = []
+    for (vehicle, path, scenario, controller), members in groups.items():
+        ok = [r["metrics"] for r in members if r["status"] == "ok"]
+        # Invariance: the largest error of the undisturbed run started on Gamma*.
+        on_path = [
+            r["metrics"]["invariance_error_m"]
+            for r in members
+            if r["seed"] == 0 and r["metrics"] and scenario == "none"
+        ]
+
+        def column(name: str, reduce: Callable, ok: list = ok) -> float:
+            values = [m[name] for m in ok if isinstance(m.get(name), float) and math.isfinite(m[name])]
+            return float(reduce(values)) if values else math.nan
+
+        failures = [r for r in members if r["status"] != "ok"]
+        table.append(
+            {
+                "vehicle": vehicle,
+                "path": path,
+                "scenario": scenario,
+                "controller": controller,
+                "runs": len(members),
+                "failures": len(failures),
+                "failure_reasons": sorted({str(r["reason"]) for r in failures}),
+                "e_rms_m": column("e_rms_m", np.mean),
+                "e_max_m": column("e_max_m", np.max),
+                "t_converge_s": column("t_converge_s", np.median),
+                "invariance_error_m": on_path[0] if on_path else math.nan,
+                "completion": column("completion", np.mean),
+                "u_rms": column("u_rms", np.mean),
+            }
+        )
+    return table
+
+
+def format_table(table: Sequence[dict[str, object]]) -> str:
+    """The comparison as Markdown, one section per vehicle and path."""
+    lines: list[str] = []
+    sections: dict[tuple, list] = {}
+    for entry in table:
+        sections.setdefault((entry["vehicle"], entry["path"]), []).append(entry)
+    for (vehicle, path), entries in sections.items():
+        lines += [f"### {vehicle} on {path}", ""]
+        lines.append("| scenario | controller | " + " | ".join(TABLE_METRICS) + " | failures |")
+        lines.append("|---|---|" + "---|" * (len(TABLE_METRICS) + 1))
+        for e in entries:
+            values = " | ".join(_fmt(e[name]) for name in TABLE_METRICS)
+            fail = f"{e['failures']}/{e['runs']}"
+            if e["failures"]:
+                fail += " (" + "; ".join(_short(r) for r in e["failure_reasons"][:2]) + ")"
+            lines.append(f"| {e['scenario']} | {e['controller']} | {values} | {fail} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _fmt(value: object) -> str:
+    return f"{value:.4g}" if isinstance(value, float) and math.isfinite(value) else "-"
+
+
+def _short(reason: str) -> str:
+    return reason.split(" at t = ")[0][:60]
+
+
+def csv_rows(rows: Iterable[dict[str, object]]) -> tuple[list[str], list[list[object]]]:
+    """(header, rows) of results.csv: every case field, status, reason, wall_s and every metric."""
+    rows = list(rows)
+    metric_names = sorted({name for r in rows for name in r.get("metrics", {})})
+    fixed = [f.name for f in dataclasses.fields(Case) if f.name != "params"]
+    extra = ["params", "is_tfl", "offset_m", "heading_offset_rad", "start_s_m", "status", "reason", "wall_s", "rrd"]
+    header = [*fixed, *extra, *metric_names]
+    body = []
+    for r in rows:
+        values = [r.get(name) for name in fixed + extra]
+        values[len(fixed)] = json.dumps(r.get("params", {}), sort_keys=True)
+        body.append(values + [r.get("metrics", {}).get(name) for name in metric_names])
+    return header, body
