@@ -57,6 +57,12 @@ class Projection(NamedTuple):
         norm = math.hypot(dx, dy)
         return dx / norm, dy / norm
 
+    @property
+    def normal(self) -> tuple[float, float]:
+        """Unit left normal of the path at the closest point."""
+        tx, ty = self.tangent
+        return -ty, tx
+
     def __repr__(self) -> str:
         return (
             f"Projection(u={self.u!r}, segment={self.segment}, distance={self.distance!r}, "

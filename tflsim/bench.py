@@ -53,6 +53,8 @@ class Case:
       duration: simulated s (None: a lap, or to an open path's end).
       control_period: s. backend: ``"mujoco"`` or ``"ode"``.
       offset_range: m; heading_range: rad (the seeded start's bounds).
+      offset, heading_offset: a fixed start instead of the seeded one (m, rad).
+      controller_options: (name, value) pairs for the controller.
       record: write the run's ``.rrd`` here ("" for none).
     """
 
@@ -67,6 +69,9 @@ class Case:
     backend: str = "mujoco"
     offset_range: float = 1.0
     heading_range: float = 0.1
+    offset: float | None = None
+    heading_offset: float | None = None
+    controller_options: tuple[tuple[str, object], ...] = ()
     record: str = ""
 
     @property
@@ -118,27 +123,34 @@ def _path(spec: str) -> Path:
 
 
 def initial_condition(case: Case, vehicle: Vehicle, path: Path) -> InitialCondition:
-    """The case's start: on Gamma* for seed 0, else drawn from the seed."""
-    if case.seed == 0:
-        return InitialCondition()
-    rng = np.random.default_rng([case.seed, 7])  # independent of the scenario's stream
-    a = min(case.offset_range, path.tube_radius / 2)
-    s = float(rng.uniform(0.0, path.length)) if path.closed else 0.0
+    """The case's start: on Gamma* for seed 0, else drawn from the seed; fixed offsets override."""
+    s, offset, heading = 0.0, 0.0, 0.0
+    if case.seed != 0:
+        rng = np.random.default_rng([case.seed, 7])  # independent of the scenario's stream
+        a = min(case.offset_range, path.tube_radius / 2)
+        s = float(rng.uniform(0.0, path.length)) if path.closed else 0.0
+        offset = float(rng.uniform(-a, a))
+        heading = float(rng.uniform(-case.heading_range, case.heading_range))
     return InitialCondition(
         s=s,
-        offset=float(rng.uniform(-a, a)),
-        heading_offset=float(rng.uniform(-case.heading_range, case.heading_range)),
+        offset=offset if case.offset is None else case.offset,
+        heading_offset=heading if case.heading_offset is None else case.heading_offset,
     )
 
 
 def run_case(case: Case) -> dict[str, object]:
     """Run one case; never raises. Returns its row (parameters, status, reason, metrics, wall_s)."""
     start = time.perf_counter()
-    row: dict[str, object] = {**dataclasses.asdict(case), "params": dict(case.params), "is_tfl": None}
+    row: dict[str, object] = {
+        **dataclasses.asdict(case),
+        "params": dict(case.params),
+        "controller_options": dict(case.controller_options),
+        "is_tfl": None,
+    }
     try:
         vehicle = get_vehicle(case.vehicle, **dict(case.params))
         path = _path(case.path)
-        options = controller_defaults(case.controller, vehicle, path)
+        options = {**controller_defaults(case.controller, vehicle, path), **dict(case.controller_options)}
         controller = make_controller(case.controller, vehicle, path, **options)
         initial = initial_condition(case, vehicle, path)
         result = simulate(

@@ -235,9 +235,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     options = {k: v for k, v in (("duration", args.duration), ("control_period", args.control_period)) if v is not None}
     cases = default_matrix(
         vehicles=split(args.vehicles),
-        paths=split(args.paths),
+        paths=args.paths,
         controllers=split(args.controllers),
-        **({"scenarios": args.scenarios.split(",")} if args.scenarios else {}),
+        **({"scenarios": args.scenarios} if args.scenarios else {}),
         **({"seeds": seeds} if seeds is not None else {}),
         quick=args.quick,
         backend=args.backend,
@@ -448,9 +448,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="compare controllers over vehicles x paths x scenarios x seeds")
     bench.add_argument("--vehicles", metavar="A,B", help="default: every vehicle")
-    bench.add_argument("--paths", metavar="P,Q", help="default: each vehicle's thesis path and a closed track")
+    bench.add_argument(
+        "--paths", nargs="+", metavar="PATH", help="path specs (default: each vehicle's thesis path and a closed track)"
+    )
     bench.add_argument("--controllers", metavar="A,B", help="default: every applicable controller")
-    bench.add_argument("--scenarios", metavar="S,T", help="default: none, stall, stall:measured=1")
+    bench.add_argument(
+        "--scenarios", nargs="+", metavar="SPEC", help="scenario specs (default: none stall stall:measured=1)"
+    )
     bench.add_argument("--seeds", metavar="0,1,2", help="0 starts on the path; others draw the start (default 0,1,2)")
     bench.add_argument("--duration", type=positive, help="simulated s per run (default 25; --quick 10)")
     bench.add_argument("--control-period", type=positive, help="s (default 1 ms)")

@@ -225,16 +225,17 @@ class Rollout:
         self.rows.append(self.row(u, saturated=saturated, singular=singular, xi=xi))
 
     def apply(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> str:
-        """Log the current row with input ``u``, advance one period; returns ``""`` or why it diverged."""
-        self.log(u, saturated=saturated, singular=singular, xi=xi)
+        """Apply the commanded ``u`` for one period (through any actuator disturbance), logging the
+        current row with the input the vehicle got; returns ``""`` or why the run diverged."""
         t, dt = self.t, self.period
+        applied = self.disturbances.actuate(u, self.vehicle.input_limit, dt, self.memory)
+        self.log(applied, saturated=saturated, singular=singular, xi=xi)
         push = self.disturbances.push(t, dt, self.rng)
         if push:
             x = self.plant.x.copy()
-            x[:2] += push * np.asarray(self.path.frenet(np.array(self.projection.s))["N"])
+            x[:2] += push * np.asarray(self.projection.normal)
             self.plant.set_state(x)
         self.plant.set_speed_factor(self.disturbances.speed_factor(t))
-        applied = self.disturbances.actuate(u, self.vehicle.input_limit, dt, self.memory)
         self.slip, warned = self.plant.step(applied)
         self.step_count += 1
         x = self.plant.x

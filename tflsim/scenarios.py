@@ -163,7 +163,7 @@ class Lag(Scenario):
 
 @dataclass(frozen=True)
 class WeakServos(Scenario):
-    factor: float = 0.01
+    factor: float = 1e-4  # 1e6 -> 100 /s: slip ~ lateral acceleration / 100
 
     name = "weak-servos"
 

@@ -1,0 +1,123 @@
+"""tflsim bench: the matrix, failed rows that leave the others intact, interruption, reproducibility."""
+
+import csv
+import json
+
+import pytest
+
+from controllers import register_controller
+from controllers.base import Controller
+from controllers.registry import CONTROLLERS
+from tflsim.bench import Case, comparison, default_matrix, format_table, run_case, run_matrix
+from tflsim.cli import main
+
+
+class Raising(Controller):
+    """A law that crashes (a bug in a user's controller)."""
+
+    name = "raising"
+
+    def _law(self, x, t):
+        raise RuntimeError("boom")
+
+
+@pytest.fixture
+def raising_controller():
+    register_controller(Raising)
+    yield "raising"
+    CONTROLLERS.pop("raising")
+
+
+def small(**fields):
+    base = {"vehicle": "unicycle", "path": "circle:radius=2", "controller": "tfl", "duration": 2.0, "backend": "ode"}
+    return Case(**{**base, **fields})
+
+
+def test_default_matrix_covers_every_vehicle_path_and_applicable_controller():
+    cases = default_matrix()
+    combos = {(c.vehicle, c.path, c.controller) for c in cases}
+    assert ("car", "indy", "stanley") in combos and ("unicycle", "circle:radius=1", "stanley") not in combos
+    for vehicle in ("unicycle", "car", "hovercraft", "trailer"):
+        assert len({c.path for c in cases if c.vehicle == vehicle}) == 2
+    assert {c.scenario for c in cases} == {"none", "stall", "stall:measured=1"} and {c.seed for c in cases} == {0, 1, 2}
+    quick = default_matrix(quick=True)
+    assert len(quick) == 12 and {c.duration for c in quick} == {10.0}
+
+
+def test_failed_rows_are_marked_and_the_others_are_intact(raising_controller):
+    cases = [
+        small(),
+        small(controller=raising_controller),  # a worker that raises
+        small(
+            vehicle="car", path="circle:radius=100", backend="mujoco", scenario="weak-servos:factor=1e-12"
+        ),  # diverges
+        # Heading straight at the centre: L_g L_f alpha = 0 for alpha = |y|^2 - R^2 (a singular start).
+        small(
+            path="circle:radius=1",
+            offset=0.5,
+            heading_offset=-1.5707963267948966,
+            controller_options=(("implicit", "polynomial"),),
+        ),
+        small(seed=1),
+    ]
+    run = run_matrix(cases, workers=2)
+    rows = run.rows
+    assert [r["status"] for r in rows] == ["ok", "failed", "failed", "failed", "ok"], [r["reason"] for r in rows]
+    assert "RuntimeError: boom" in rows[1]["reason"]
+    assert "diverged" in rows[2]["reason"]
+    assert "singular" in rows[3]["reason"]
+    assert rows[0]["metrics"]["e_max_m"] < 1e-3 and rows[4]["metrics"]["e_rms_m"] > 0
+    table = comparison(rows)
+    raising = next(e for e in table if e["controller"] == "raising")
+    assert raising["failures"] == 1 and "boom" in format_table(table)
+
+
+def test_interrupting_keeps_the_finished_rows():
+    cases = [small(seed=k) for k in range(4)]
+
+    def interrupt(done, total):
+        if done == 2:
+            raise KeyboardInterrupt
+
+    run = run_matrix(cases, workers=1, on_row=interrupt)
+    assert run.interrupted and len(run.finished) == 2 and run.rows[2] is None
+
+
+def test_the_same_matrix_gives_the_same_numbers():
+    cases = [small(seed=1, scenario="noise:position=0.01"), small(seed=2, controller="pure-pursuit")]
+    first = run_matrix(cases, workers=2).rows
+    again = [run_case(c) for c in cases]
+    for a, b in zip(first, again):
+        for name, value in a["metrics"].items():
+            if name != "steps_per_s":  # wall clock
+                assert b["metrics"][name] == pytest.approx(value, rel=0, abs=0, nan_ok=True), name
+        assert a["offset_m"] == b["offset_m"] != 0.0
+
+
+def test_bench_command_writes_results_and_prints_the_table(tmp_path, capsys):
+    argv = ["bench", "--vehicles", "unicycle", "--paths", "circle:radius=2", "--controllers", "tfl,tracking"]
+    argv += ["--scenarios", "none", "stall:start=0.5,duration=0.5", "--seeds", "0,1", "--duration", "2"]
+    argv += ["--backend", "ode", "--workers", "2", "--out", str(tmp_path), "--record"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "### unicycle on circle:radius=2" in out and "| none | tfl |" in out
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert len(data["rows"]) == 8 and not data["interrupted"]
+    with open(tmp_path / "results.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 8 and {"vehicle", "controller", "scenario", "seed", "e_rms_m", "status"} <= set(rows[0])
+    assert len(list(tmp_path.glob("run-*.rrd"))) == 8
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--vehicles", "bicycle"], "unknown vehicle"),
+        (["--controllers", "pid"], "unknown controller"),
+        (["--paths", "indyy"], "did you mean"),
+        (["--scenarios", "stal"], "did you mean 'stall'"),
+    ],
+)
+def test_bench_refuses_unknown_names_before_running(tmp_path, capsys, argv, message):
+    assert main(["bench", *argv, "--out", str(tmp_path)]) == 2
+    assert message in capsys.readouterr().err
