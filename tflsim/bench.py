@@ -34,7 +34,7 @@ from tflsim.simulation import InitialCondition, SimulationOptions, simulate
 BENCH_PATHS: dict[str, tuple[str, ...]] = {
     "unicycle": ("circle:radius=1", "indy:scale=0.05"),
     "car": ("indy-graph", "indy"),
-    "hovercraft": ("ontario-coarse", "indy:scale=0.25"),
+    "hovercraft": ("ontario-coarse", "indy:scale=0.5"),
     "trailer": ("sine", "circle:radius=60"),
 }
 DEFAULT_SCENARIOS = ("none", "stall", "stall:measured=1")
@@ -64,8 +64,8 @@ class Case:
     scenario: str = "none"
     seed: int = 0
     params: tuple[tuple[str, float], ...] = ()
-    duration: float | None = 25.0
-    control_period: float = 1e-3
+    duration: float | None = 20.0
+    control_period: float = 2e-3
     backend: str = "mujoco"
     offset_range: float = 1.0
     heading_range: float = 0.1
@@ -175,6 +175,7 @@ def run_case(case: Case) -> dict[str, object]:
             status=result.status,
             reason=result.reason,
             metrics=metrics(result),
+            series=_series(result),
             rrd=None,
         )
         if case.record:
@@ -192,6 +193,20 @@ def run_case(case: Case) -> dict[str, object]:
         )
     row["wall_s"] = time.perf_counter() - start
     return row
+
+
+def _series(result, period: float = 0.05) -> dict[str, list[float]]:
+    """The run's error and output point every ``period`` s (for the report's figures; JSON only)."""
+    stride = (
+        max(1, round(period / max(float(result.times[1] - result.times[0]), 1e-12))) if len(result.times) > 1 else 1
+    )
+    rows = np.r_[np.arange(0, len(result.times), stride), len(result.times) - 1]
+    return {
+        "t": result.times[rows].round(6).tolist(),
+        "e": result.errors[rows].round(6).tolist(),
+        "x": result.output_points[rows, 0].round(4).tolist(),
+        "y": result.output_points[rows, 1].round(4).tolist(),
+    }
 
 
 @dataclass

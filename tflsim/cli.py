@@ -227,7 +227,17 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from tflsim.bench import comparison, csv_rows, default_matrix, format_table, run_matrix
+    from tflsim.report import write_report
 
+    if args.from_results:
+        try:
+            rows = json.loads(Path(args.from_results).read_text())["rows"]
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            raise UsageError(f"--from {args.from_results}: not a results.json of tflsim bench ({error})") from None
+        if not args.report:
+            raise UsageError("--from needs --report FILE.md (what to make from the results)")
+        print(f"wrote {write_report(rows, args.report)}")
+        return 0
     split = lambda text: [item for item in (text or "").split(",") if item] or None  # noqa: E731
     seeds = (
         None if args.seeds is None else [int(s) for s in parse_numbers(args.seeds, option="--seeds", example="0,1,2")]
@@ -271,6 +281,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     writer.writerows(body)
     write_text_atomic(out / "results.csv", text.getvalue())
     print(format_table(table))
+    if args.report:
+        print(f"wrote {write_report(rows, args.report)}")
     failed = sum(r["status"] != "ok" for r in rows)
     print(
         f"{len(rows)} of {len(cases)} runs in {run.wall_s:.1f} s ({failed} failed); wrote {out / 'results.json'} "
@@ -456,13 +468,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenarios", nargs="+", metavar="SPEC", help="scenario specs (default: none stall stall:measured=1)"
     )
     bench.add_argument("--seeds", metavar="0,1,2", help="0 starts on the path; others draw the start (default 0,1,2)")
-    bench.add_argument("--duration", type=positive, help="simulated s per run (default 25; --quick 10)")
-    bench.add_argument("--control-period", type=positive, help="s (default 1 ms)")
+    bench.add_argument("--duration", type=positive, help="simulated s per run (default 20; --quick 10)")
+    bench.add_argument("--control-period", type=positive, help="s (default 2 ms)")
     bench.add_argument("--backend", default="mujoco", choices=["mujoco", "ode"])
     bench.add_argument("--workers", type=int, help="worker processes (default: the core count)")
     bench.add_argument("--quick", action="store_true", help="a small matrix for a first look (well under a minute)")
     bench.add_argument("--out", default="bench-results", help="folder for results.json and results.csv")
     bench.add_argument("--record", action="store_true", help="also keep an .rrd per run in --out")
+    bench.add_argument("--report", metavar="FILE.md", help="also write a report with tables and figures")
+    bench.add_argument("--from", dest="from_results", metavar="RESULTS.json", help="report on earlier results")
     bench.set_defaults(func=_cmd_bench)
 
     lst = sub.add_parser("list", help="list vehicles and their parameters, or the built-in paths")
