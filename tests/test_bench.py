@@ -72,15 +72,16 @@ def test_failed_rows_are_marked_and_the_others_are_intact(raising_controller):
     assert raising["failures"] == 1 and "boom" in format_table(table)
 
 
-def test_interrupting_keeps_the_finished_rows():
-    cases = [small(seed=k) for k in range(4)]
+@pytest.mark.parametrize("workers", [1, 2])
+def test_interrupting_keeps_the_finished_rows(workers):
+    cases = [small(seed=k) for k in range(6)]
 
     def interrupt(done, total):
         if done == 2:
             raise KeyboardInterrupt
 
-    run = run_matrix(cases, workers=1, on_row=interrupt)
-    assert run.interrupted and len(run.finished) == 2 and run.rows[2] is None
+    run = run_matrix(cases, workers=workers, on_row=interrupt)
+    assert run.interrupted and len(run.finished) == 2 and sum(r is None for r in run.rows) == 4
 
 
 def test_the_same_matrix_gives_the_same_numbers():

@@ -245,25 +245,35 @@ def run_matrix(
                 if on_row:
                     on_row(done, len(cases))
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+            try:
                 pending: dict[Future, int] = {pool.submit(run_case, c): i for i, c in enumerate(cases)}
-                try:
-                    while pending:
-                        finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                        for future in finished:
-                            i = pending.pop(future)
-                            run.rows[i] = _row_of(future, cases[i])
-                            done += 1
-                            if on_row:
-                                on_row(done, len(cases))
-                except BaseException:
-                    for future in pending:
-                        future.cancel()
-                    raise
+                while pending:
+                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in finished:
+                        i = pending.pop(future)
+                        run.rows[i] = _row_of(future, cases[i])
+                        done += 1
+                        if on_row:
+                            on_row(done, len(cases))
+            except BaseException:
+                # Ctrl-C: stop the workers now rather than wait for their runs to finish.
+                for process in list(getattr(pool, "_processes", {}).values()):
+                    process.terminate()
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+            pool.shutdown()
     except KeyboardInterrupt:
         run.interrupted = True
     run.wall_s = time.perf_counter() - start
     return run
+
+
+def _ignore_interrupts() -> None:
+    """In a worker: Ctrl-C is the parent's to handle (it keeps the finished rows)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _row_of(future: Future, case: Case) -> dict[str, object]:
