@@ -77,12 +77,13 @@ class Report:
     notes: list[str] = field(default_factory=list)
 
 
-def _numeric(exprs, x):
+def numeric_function(exprs, x):
+    """``exprs`` of the symbols ``x`` as a numpy function of a state (or a (n, k) batch)."""
     fn = sp.lambdify([list(x)], exprs, modules="numpy")
     return lambda v: np.asarray(fn(np.asarray(v, dtype=float)), dtype=float)
 
 
-def _project(rows_fn, jac_fn, guess: np.ndarray) -> np.ndarray:
+def project_onto_zero_set(rows_fn, jac_fn, guess: np.ndarray) -> np.ndarray:
     """A point of {rows = 0} near ``guess``: minimum-norm Gauss-Newton steps x -= pinv(dH) H."""
     point = np.array(guess, dtype=float)
     for _ in range(100):
@@ -111,18 +112,22 @@ def zero_dynamics(
         # Keep only rows that add to the rank of dH at the current point.
         for row in pending:
             candidate = sp.Matrix([*rows, row])
-            jac = _numeric(candidate.jacobian(x), x)
+            jac = numeric_function(candidate.jacobian(x), x)
             if np.linalg.matrix_rank(jac(point), tol=1e-9) == len(rows) + 1:
                 rows.append(row)
         H = sp.Matrix(rows)
-        rows_fn, jac_fn = _numeric(H, x), _numeric(H.jacobian(x), x)
-        point = _project(rows_fn, jac_fn, point)
-        manifold = [_project(rows_fn, jac_fn, point + radius * rng.uniform(-1, 1, system.n)) for _ in range(samples)]
+        rows_fn, jac_fn = numeric_function(H, x), numeric_function(H.jacobian(x), x)
+        point = project_onto_zero_set(rows_fn, jac_fn, point)
+        manifold = [
+            project_onto_zero_set(rows_fn, jac_fn, point + radius * rng.uniform(-1, 1, system.n))
+            for _ in range(samples)
+        ]
         pending = []
         for row in rows:
             lg = lie_derivative(row, g, x)
             vanishes = (
-                identically_zero(lg, list(x)) or np.max(np.abs(_numeric(lg, x)(np.array(manifold).T))) < tolerance
+                identically_zero(lg, list(x))
+                or np.max(np.abs(numeric_function(lg, x)(np.array(manifold).T))) < tolerance
             )
             if vanishes:
                 lf = lie_derivative(row, f, x)
@@ -147,7 +152,7 @@ def _manifold_points(rows_fn, jac_fn, start: np.ndarray, count: int, step: float
         if direction is not None and tangent @ direction < 0:
             tangent = -tangent
         direction = tangent
-        points.append(_project(rows_fn, jac_fn, points[-1] + step * tangent))
+        points.append(project_onto_zero_set(rows_fn, jac_fn, points[-1] + step * tangent))
     return np.array(points)
 
 
@@ -173,14 +178,16 @@ def analyze(
     rng = np.random.default_rng(seed)
     rows, x_star = zero_dynamics(system, seed=seed)
     H = sp.Matrix(rows)
-    rows_fn, jac_fn = _numeric(H, x), _numeric(H.jacobian(x), x)
+    rows_fn, jac_fn = numeric_function(H, x), numeric_function(H.jacobian(x), x)
     n_star = n - len(rows)
     r = n - n_star
     notes: list[str] = []
     if n_star == 1:
         gamma_star = _manifold_points(rows_fn, jac_fn, x_star, points, step)
     else:
-        gamma_star = np.array([_project(rows_fn, jac_fn, x_star + rng.uniform(-1, 1, n)) for _ in range(points)])
+        gamma_star = np.array(
+            [project_onto_zero_set(rows_fn, jac_fn, x_star + rng.uniform(-1, 1, n)) for _ in range(points)]
+        )
     around = [p + rng.uniform(-cube, cube, (per_cube, n)) for p in gamma_star]
 
     # Relative degree of the lone path constraint, and its uniformity near Gamma*.
@@ -197,7 +204,7 @@ def analyze(
         checks = []
         lie = alpha
         for k in range(r):
-            lg = _numeric(lie_derivative(lie, g, x), x)
+            lg = numeric_function(lie_derivative(lie, g, x), x)
             values_near = np.concatenate([np.atleast_1d(lg(c.T)) for c in around])
             values_on = np.atleast_1d(lg(gamma_star.T))
             if k < r - 1:
@@ -213,7 +220,7 @@ def analyze(
             lie = lie_derivative(lie, f, x)
         uniform = relative_degree == r and all(checks)
         if relative_degree is not None:
-            coefficient = _numeric(lie_derivative(_lie_power(alpha, f, x, relative_degree - 1), g, x), x)
+            coefficient = numeric_function(lie_derivative(_lie_power(alpha, f, x, relative_degree - 1), g, x), x)
             if np.max(np.abs(np.atleast_1d(coefficient(gamma_star.T)))) < 1e-8:
                 notes.append(
                     f"L_g L_f^{relative_degree - 1} (gamma o h) vanishes on Gamma*: gamma o h has no relative "
@@ -223,7 +230,7 @@ def analyze(
 
     # Transverse linear controllability: [ker dH, g, ..., ad_f^(r-1) g].
     fields = [ad(f, g, x, k) for k in range(r)]
-    field_fn = _numeric(sp.Matrix.hstack(*fields), x)
+    field_fn = numeric_function(sp.Matrix.hstack(*fields), x)
 
     def condition(q: np.ndarray) -> float:
         _, _, vt = np.linalg.svd(jac_fn(q))
@@ -282,7 +289,7 @@ def _involutivity(generators: Sequence[sp.Matrix], x: sp.Matrix, at: np.ndarray)
         return True, 0
 
     def ranks(vectors: Sequence[sp.Matrix]) -> np.ndarray:
-        fn = _numeric(sp.Matrix.hstack(*vectors), x)
+        fn = numeric_function(sp.Matrix.hstack(*vectors), x)
         return np.array([np.linalg.matrix_rank(fn(p), tol=1e-9) for p in at])
 
     def rank(vectors: Sequence[sp.Matrix]) -> int:

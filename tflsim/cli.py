@@ -310,6 +310,36 @@ def _check_names(cases: list) -> None:
         get_scenario(spec)
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from tflsim.reproduce import UnknownItemError, reproduce, select
+
+    try:
+        names = select(args.only)
+    except UnknownItemError as error:
+        raise UsageError(str(error)) from None
+    progress = (lambda name: print(f"  {name} ...", file=sys.stderr, flush=True)) if not args.json else None
+    items = reproduce(args.out, only=names, reduced=args.reduced, record=not args.no_record, on_item=progress)
+    claims = [c for item in items for c in item.claims]
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "out": args.out,
+                    "items": [i.name for i in items],
+                    "numbers": {i.name: i.numbers for i in items},
+                    "claims": [c.__dict__ for c in claims],
+                }
+            )
+        )
+    else:
+        differ = sum(c.verdict != "reproduced" for c in claims)
+        print(
+            f"{len(claims)} claims ({len(claims) - differ} reproduced, {differ} differ); wrote "
+            f"{args.out}/REPRODUCTION.md and {len(items)} figures"
+        )
+    return 0
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     if args.what == "controllers":
         from controllers import CONTROLLERS
@@ -478,6 +508,19 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--report", metavar="FILE.md", help="also write a report with tables and figures")
     bench.add_argument("--from", dest="from_results", metavar="RESULTS.json", help="report on earlier results")
     bench.set_defaults(func=_cmd_bench)
+
+    rep = sub.add_parser("reproduce", help="regenerate the thesis's Chapter 3 and 4 results and REPRODUCTION.md")
+    rep.add_argument("--out", default="reproduction", help="output folder (default reproduction)")
+    rep.add_argument(
+        "--only",
+        nargs="+",
+        metavar="NAME",
+        help="items: example-3.1.1 examples-3.5 unicycle car hovercraft trailer formulas",
+    )
+    rep.add_argument("--reduced", action="store_true", help="shorter runs, coarser grids (a first look)")
+    rep.add_argument("--no-record", action="store_true", help="no .rrd recordings")
+    rep.add_argument("--json", action="store_true")
+    rep.set_defaults(func=_cmd_reproduce)
 
     lst = sub.add_parser("list", help="list vehicles and their parameters, or the built-in paths")
     lst.add_argument("what", nargs="?", default="vehicles", choices=["vehicles", "paths", "controllers"])

@@ -92,6 +92,7 @@ def blueprint(bounds: np.ndarray) -> rrb.Blueprint:
             ),
             column_shares=[3, 2],
         ),
+        rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(state="collapsed"),
     )

@@ -1,0 +1,69 @@
+"""tflsim reproduce on the reduced setting: every figure is drawn and the numbers behind it hold."""
+
+import json
+
+import pytest
+
+from tflsim.cli import main
+from tflsim.reproduce import ITEMS
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduction")
+    import contextlib
+    import io
+
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["reproduce", "--out", str(out), "--reduced", "--json"]) == 0
+    return out, json.loads(printed.getvalue())
+
+
+def test_every_item_writes_its_figure_recordings_and_rows(reproduced):
+    out, summary = reproduced
+    assert summary["items"] == list(ITEMS)
+    for name in ITEMS:
+        assert (out / f"{name}.png").stat().st_size > 10_000
+    assert len(list(out.glob("*.rrd"))) == 8  # unicycle 3, car 2, hovercraft 2, trailer 1
+    text = (out / "REPRODUCTION.md").read_text()
+    for claim in summary["claims"]:
+        assert f"| {claim['id']} |" in text
+        assert claim["verdict"] in ("reproduced", "differs")
+
+
+def test_chapter_3_numbers(reproduced):
+    numbers = reproduced[1]["numbers"]
+    example = numbers["example-3.1.1"]
+    assert example["gamma_star_x3"] == 6.0  # printed: 2
+    assert example["printed_law_alpha"] == pytest.approx(-7.0, abs=1e-6)  # -6 k2 / k1
+    assert example["decay"] < 0.1  # the slowest root is -1: e^(-3) x (1 + ...) after 3 s
+    assert numbers["examples-3.5"] == {"relative_degree_3.5.1": 2.0, "relative_degree_3.5.2": 3.0}
+
+
+def test_chapter_4_numbers(reproduced):
+    numbers = reproduced[1]["numbers"]
+    assert numbers["unicycle"]["shrink"] < 0.01 and numbers["unicycle"]["final_error_max_m"] < 5e-3
+    assert numbers["car"]["settled_error_max_m"] < 0.1
+    assert numbers["hovercraft"]["settled_error_max_m"] < 0.1
+    trailer = numbers["trailer"]
+    assert trailer["x0_residual"] < 1e-7  # the printed x0 is on Gamma* with L = 10 m
+    assert trailer["lglf_on_m1_max"] < 1e-11  # Fig. 4.12's bound
+    assert trailer["lglf2_min"] > 1.0  # Fig. 4.14
+    assert trailer["output_error_m"] < 1e-9  # Fig. 4.15
+    assert trailer["well_conditioned"] == trailer["cube_points"] == 800  # Fig. 4.16: 100 per point
+    assert trailer["approximate_settled_m"] < 0.05  # Remark 4.4.2
+    assert numbers["formulas"] == {"unicycle_factor_is_2v": 1.0, "car_relative_degree": 3.0}
+
+
+def test_verdicts_match_the_recorded_discrepancies(reproduced):
+    verdicts = {c["id"]: c["verdict"] for c in reproduced[1]["claims"]}
+    differ = ("C3.2", "C3.3", "F1", "F3", "F4", "F5", "F6", "F7", "F8", "F9", "F10", "F11", "F12")
+    for claim in differ:
+        assert verdicts[claim] == "differs", claim
+    assert sum(v == "reproduced" for v in verdicts.values()) == len(verdicts) - len(differ)
+
+
+def test_unknown_items_are_refused(capsys, tmp_path):
+    assert main(["reproduce", "--out", str(tmp_path), "--only", "trailr"]) == 2
+    assert "did you mean 'trailer'" in capsys.readouterr().err
