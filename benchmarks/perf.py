@@ -1,0 +1,137 @@
+"""Speed against the references of the speed issue, measured in one run.
+
+Prints the Markdown section recorded in BENCHMARKS.md:
+
+    python benchmarks/perf.py > /tmp/perf.md
+
+1. One vehicle, control at every physics step, recording on, against the raw mj_step loop.
+2. Many vehicles (tflsim.batch) against raw mujoco.rollout of the same model, N = 10 .. 1000.
+3. The gymnasium env step against gymnasium's InvertedPendulum-v5 step.
+4. Start-up: `tflsim run` to its first simulated step.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from common import machine
+from mujoco import rollout
+
+import tflsim  # noqa: F401  (registers the envs)
+from controllers import make_controller
+from models import PhysicsOptions, VehiclePhysics, get_vehicle
+from paths import get_path
+from tflsim.batch import simulate_batch
+from tflsim.recording import write_recording
+from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+
+
+def raw_step_us(physics: VehiclePhysics, steps: int = 20000) -> float:
+    data = physics.make_data(np.array([0.0, 0.0, 0.0, 0.0]))
+    start = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(physics.model, data)
+    return (time.perf_counter() - start) / steps * 1e6
+
+
+def one_vehicle() -> list[str]:
+    car, track = get_vehicle("car"), get_path("indy")
+    physics = VehiclePhysics.build(car)
+    raw = raw_step_us(physics)
+    dt = PhysicsOptions().timestep
+    start = time.perf_counter()
+    result = simulate(
+        car, track, make_controller("tfl", car, track), options=SimulationOptions(duration=5.0, control_period=dt)
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        write_recording(result, track, f"{folder}/r.rrd", vehicle=car, properties={})
+    loop = (time.perf_counter() - start) / len(result.times) * 1e6
+    return [
+        "| car on indy, TFL at every 0.5 ms physics step, recording on | "
+        f"{loop:.1f} us/step | raw mj_step {raw:.2f} us | {loop / raw:.1f}x (goal 2x) |"
+    ]
+
+
+def many_vehicles() -> list[str]:
+    car, track = get_vehicle("car"), get_path("indy")
+    physics = VehiclePhysics.build(car)
+    model = physics.model
+    rows = []
+    for count in (10, 100, 1000):
+        starts = [InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)]
+        batch = simulate_batch(car, track, starts, duration=0.5, control_period=5e-4)
+        data = mujoco.MjData(model)
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        state = np.zeros((count, mujoco.mj_stateSize(model, spec)))
+        physics.set_state(data, np.zeros(4))
+        mujoco.mj_getState(model, data, state[0], spec)
+        state[:] = state[0]
+        nstep = 200
+        control = np.zeros((count, nstep, model.nu))
+        runner = rollout.Rollout(nthread=1)
+        start = time.perf_counter()
+        runner.rollout([model] * count, [data], state, control, nstep=nstep, skip_checks=True)
+        raw = count * nstep / (time.perf_counter() - start)
+        rate = batch.vehicle_steps_per_s
+        rows.append(
+            f"| batch of {count} cars, TFL every physics step | {rate / 1e6:.3f} M vehicle-steps/s | raw rollout "
+            f"{raw / 1e6:.3f} M/s | {rate / raw:.2f} of raw (goal >= 0.5, and >= 2 M/s) |"
+        )
+    return rows
+
+
+def env_step() -> list[str]:
+    rows = []
+    try:
+        pendulum = gym.make("InvertedPendulum-v5")
+        pendulum.reset(seed=0)
+        action = np.zeros(1, dtype=np.float32)
+        start = time.perf_counter()
+        for _ in range(5000):
+            _, _, terminated, truncated, _ = pendulum.step(action)
+            if terminated or truncated:
+                pendulum.reset()
+        reference = (time.perf_counter() - start) / 5000 * 1e6
+    except Exception as error:  # gymnasium's MuJoCo envs missing: say so
+        reference = float("nan")
+        rows.append(f"| InvertedPendulum-v5 unavailable: {error} | | | |")
+    env = gym.make("tflsim/Car-v0", path="circle:radius=200", control_period=1e-3)
+    env.reset(seed=0)
+    start = time.perf_counter()
+    for _ in range(3000):
+        env.step(np.zeros(1))
+    ours = (time.perf_counter() - start) / 3000 * 1e6
+    rows.append(
+        f"| tflsim/Car-v0 step (1 ms: 2 physics steps) | {ours:.1f} us | InvertedPendulum-v5 {reference:.1f} us | "
+        f"{reference / ours:.2f}x as fast (goal 3x) |"
+    )
+    return rows
+
+
+def start_up() -> list[str]:
+    command = [sys.executable, "-m", "tflsim.cli", "run", "car", "indy", "--duration", "0.001", "--out", ""]
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        subprocess.run(command, check=True, capture_output=True)
+        times.append(time.perf_counter() - start)
+    return [f"| `tflsim run` to its first step and out (warm) | {min(times):.2f} s | | goal < 2 s |"]
+
+
+def main() -> None:
+    print("## Speed against the speed issue's goals\n")
+    print(f"Machine: {machine()}; one thread.\n")
+    print("| what | measured | reference (same run) | ratio |")
+    print("|---|---|---|---|")
+    for rows in (one_vehicle(), many_vehicles(), env_step(), start_up()):
+        print("\n".join(rows))
+
+
+if __name__ == "__main__":
+    main()
