@@ -122,3 +122,31 @@ def test_bench_command_writes_results_and_prints_the_table(tmp_path, capsys):
 def test_bench_refuses_unknown_names_before_running(tmp_path, capsys, argv, message):
     assert main(["bench", *argv, "--out", str(tmp_path)]) == 2
     assert message in capsys.readouterr().err
+
+
+class Dying(Controller):
+    """A law whose process dies (a segfault in a user's extension, an out-of-memory kill)."""
+
+    name = "dying"
+
+    def _law(self, x, t):
+        import os
+
+        os._exit(3)
+
+
+def test_a_dying_worker_fails_only_its_own_row():
+    register_controller(Dying)
+    try:
+        cases = [small(seed=k) for k in range(3)] + [small(controller="dying")] + [small(seed=k) for k in range(3, 7)]
+        run = run_matrix(cases, workers=2)
+    finally:
+        CONTROLLERS.pop("dying")
+    statuses = [r["status"] for r in run.rows]
+    assert statuses == ["ok"] * 3 + ["failed"] + ["ok"] * 4, [r["reason"] for r in run.rows]
+    assert "worker process died" in run.rows[3]["reason"] and run.crashed
+
+
+def test_weak_servos_on_the_ode_backend_is_refused():
+    row = run_case(small(scenario="weak-servos"))
+    assert row["status"] == "failed" and "ode backend has none" in row["reason"]

@@ -156,3 +156,41 @@ def test_standard_vector_wrappers_run_the_env():
         obs, rewards, terminated, truncated, _ = envs.step(np.zeros((3, 1)))
     assert rewards.shape == (3,) and not (terminated | truncated).any() and not np.array_equal(obs[0], obs[1])
     envs.close()
+
+
+def test_tfl_through_the_env_equals_tflsim_run_under_a_measured_stall():
+    stall = "stall:start=0.5,duration=1,speed=0.3,measured=1"
+    env = gym.make("tflsim/Car-v0", path="circle:radius=150", control_period=1e-3, time_limit=2.0, scenario=stall)
+    policy = ControllerPolicy.for_env(env, "tfl")
+    obs, info = env.reset(seed=0, options={"offset": 0.5, "heading_offset": 0.0, "s": 0.0})
+    speeds = []
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy(obs, info))
+        speeds.append(obs[2])
+        if terminated or truncated:
+            break
+    base = env.unwrapped
+    direct = simulate(
+        base.vehicle,
+        base.path,
+        make_controller("tfl", base.vehicle, base.path),
+        initial=InitialCondition(offset=0.5),
+        options=SimulationOptions(duration=2.0, control_period=1e-3, scenario=stall),
+    )
+    assert np.array_equal(env.unwrapped.episode_result().errors, direct.errors)
+    assert min(speeds) == pytest.approx(0.3 * 50.0, rel=0.01)  # the observed speed sees the stall
+
+
+def test_non_finite_actions_are_refused():
+    env = gym.make("tflsim/Unicycle-v0", backend="ode")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="not a finite number"):
+        env.step(np.array([np.nan]))
+
+
+def test_any_controller_acts_in_the_trailer_env():
+    env = gym.make("tflsim/Trailer-v0", backend="ode", time_limit=2.0)
+    policy = ControllerPolicy.for_env(env, "tfl")  # the trailer's approximate law (Remark 4.4.2)
+    obs, info = env.reset(seed=0)
+    obs, _, terminated, _, info = env.step(policy(obs, info))
+    assert not terminated and not policy.controller.is_tfl

@@ -122,7 +122,7 @@ def test_a_truncated_recording_is_refused(rrd, tmp_path):
 
 def test_a_recording_of_another_format_is_refused(rrd, tmp_path, monkeypatch):
     monkeypatch.setattr(recording, "FORMAT_VERSION", 0)
-    with pytest.raises(RecordingError, match="format 1, this tflsim reads format 0"):
+    with pytest.raises(RecordingError, match="format 2, this tflsim reads format 0"):
         read_recording(rrd)
 
 

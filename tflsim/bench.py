@@ -84,8 +84,8 @@ def default_matrix(
     vehicles: Sequence[str] | None = None,
     paths: Sequence[str] | None = None,
     controllers: Sequence[str] | None = None,
-    scenarios: Sequence[str] = DEFAULT_SCENARIOS,
-    seeds: Sequence[int] = (0, 1, 2),
+    scenarios: Sequence[str] | None = None,
+    seeds: Sequence[int] | None = None,
     quick: bool = False,
     **case_options: object,
 ) -> list[Case]:
@@ -93,15 +93,21 @@ def default_matrix(
 
     Args:
       vehicles, paths, controllers: restrict the matrix (paths apply to every vehicle).
+      scenarios: default :data:`DEFAULT_SCENARIOS`. seeds: default 0, 1, 2 (non-negative).
       quick: a first look: the unicycle and the car on their closed tracks, TFL, pure pursuit
-        and tracking, with and without a stall, seed 0, 10 s each.
+        and tracking, with and without a stall, seed 0, 10 s each (what is given still wins).
       case_options: other :class:`Case` fields (duration, control_period, backend, ...).
     """
     if quick:
         vehicles = vehicles or ("unicycle", "car")
         controllers = controllers or ("tfl", "pure-pursuit", "tracking")
-        scenarios, seeds = ("none", "stall:start=3,duration=3"), (0,)
+        scenarios = scenarios or ("none", "stall:start=3,duration=3")
+        seeds = seeds if seeds is not None else (0,)
         case_options = {"duration": 10.0, **case_options}
+    scenarios = scenarios or DEFAULT_SCENARIOS
+    seeds = (0, 1, 2) if seeds is None else seeds
+    if any(int(s) != s or s < 0 for s in seeds):
+        raise ValueError(f"seeds are non-negative integers, got {list(seeds)}")
     cases = []
     for vehicle_name in vehicles or list(VEHICLES):
         vehicle = get_vehicle(vehicle_name)
@@ -217,6 +223,7 @@ class BenchRun:
     rows: list[dict[str, object] | None] = field(default_factory=list)
     interrupted: bool = False
     wall_s: float = 0.0
+    crashed: bool = False  # a worker process died; the rest ran one case per pool
 
     @property
     def finished(self) -> list[dict[str, object]]:
@@ -245,28 +252,55 @@ def run_matrix(
                 if on_row:
                     on_row(done, len(cases))
         else:
-            pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
-            try:
-                pending: dict[Future, int] = {pool.submit(run_case, c): i for i, c in enumerate(cases)}
-                while pending:
-                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in finished:
-                        i = pending.pop(future)
-                        run.rows[i] = _row_of(future, cases[i])
-                        done += 1
-                        if on_row:
-                            on_row(done, len(cases))
-            except BaseException:
-                # Ctrl-C: stop the workers now rather than wait for their runs to finish.
-                for process in list(getattr(pool, "_processes", {}).values()):
-                    process.terminate()
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
-            pool.shutdown()
+            pending = list(range(len(cases)))
+            while pending:
+                # A worker that dies breaks the whole pool: rerun what was unfinished, each case
+                # alone, so only the case that kills its process is blamed.
+                pending = _run_pool(cases, pending, run, workers if not run.crashed else 1, on_row)
     except KeyboardInterrupt:
         run.interrupted = True
     run.wall_s = time.perf_counter() - start
     return run
+
+
+def _run_pool(
+    cases: Sequence[Case], indices: list[int], run: BenchRun, workers: int, on_row: Callable[[int, int], None] | None
+) -> list[int]:
+    """Run ``indices`` of ``cases`` in one pool; returns those left unfinished by a dead worker."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    batches = [indices] if workers > 1 else [[i] for i in indices]
+    for position, batch in enumerate(batches):
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+        pending: dict[Future, int] = {pool.submit(run_case, cases[i]): i for i in batch}
+        try:
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    i = pending.pop(future)
+                    try:
+                        run.rows[i] = future.result()
+                    except BrokenProcessPool:
+                        if len(batch) > 1:  # someone's death broke the pool: rerun the unfinished alone
+                            run.crashed = True
+                            unfinished = sorted(
+                                [i, *pending.values()] + [j for b in batches[position + 1 :] for j in b]
+                            )
+                            pool.shutdown(wait=False, cancel_futures=True)
+                            return unfinished
+                        run.rows[i] = _lost_row(cases[i], "the worker process died running this case")
+                    except Exception as error:
+                        run.rows[i] = _lost_row(cases[i], f"{type(error).__name__}: {error}")
+                    if on_row:
+                        on_row(sum(r is not None for r in run.rows), len(cases))
+        except BaseException:
+            # Ctrl-C: stop the workers now rather than wait for their runs to finish.
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
+    return []
 
 
 def _ignore_interrupts() -> None:
@@ -276,18 +310,16 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _row_of(future: Future, case: Case) -> dict[str, object]:
-    try:
-        return future.result()
-    except Exception as error:  # the worker process itself died
-        return {
-            **dataclasses.asdict(case),
-            "params": dict(case.params),
-            "status": "failed",
-            "reason": f"error: worker lost: {type(error).__name__}: {error}",
-            "metrics": {},
-            "rrd": None,
-        }
+def _lost_row(case: Case, why: str) -> dict[str, object]:
+    return {
+        **dataclasses.asdict(case),
+        "params": dict(case.params),
+        "controller_options": dict(case.controller_options),
+        "status": "failed",
+        "reason": f"error: {why}",
+        "metrics": {},
+        "rrd": None,
+    }
 
 
 # ---------------------------------------------------------------------------------------- tables
@@ -295,8 +327,9 @@ def comparison(rows: Iterable[dict[str, object]]) -> list[dict[str, object]]:
     """Per (vehicle, path, scenario, controller): runs, failures and the table metrics.
 
     e_rms_m, completion, u_rms: mean over the runs that finished ok; e_max_m: the largest;
-    t_converge_s: the median; invariance_error_m: of the undisturbed seed-0 run (started on
-    Gamma*; nan for disturbed scenarios).
+    t_converge_s: the median over the runs started off the path (never converged or failed:
+    inf); invariance_error_m: of the undisturbed seed-0 run (started on Gamma*; nan for
+    disturbed scenarios).
     """
     groups: dict[tuple, list[dict]] = {}
     for row in rows:
@@ -327,13 +360,25 @@ def comparison(rows: Iterable[dict[str, object]]) -> list[dict[str, object]]:
                 "failure_reasons": sorted({str(r["reason"]) for r in failures}),
                 "e_rms_m": column("e_rms_m", np.mean),
                 "e_max_m": column("e_max_m", np.max),
-                "t_converge_s": column("t_converge_s", np.median),
+                "t_converge_s": _median_convergence(members),
                 "invariance_error_m": on_path[0] if on_path else math.nan,
                 "completion": column("completion", np.mean),
                 "u_rms": column("u_rms", np.mean),
             }
         )
     return table
+
+
+def _median_convergence(members: list[dict]) -> float:
+    """Median time to converge of the runs started off the path (seed > 0); one that never
+    converges counts as infinitely late (inf when most never do, nan without such runs)."""
+    times = [
+        r["metrics"].get("t_converge_s", math.nan) if r["status"] == "ok" else math.inf
+        for r in members
+        if r["seed"] != 0
+    ]
+    times = [math.inf if math.isnan(t) else t for t in times]
+    return float(np.median(times)) if times else math.nan
 
 
 def format_table(table: Sequence[dict[str, object]]) -> str:
@@ -357,7 +402,20 @@ def format_table(table: Sequence[dict[str, object]]) -> str:
 
 
 def _fmt(value: object) -> str:
+    if isinstance(value, float) and math.isinf(value):
+        return "never"
     return f"{value:.4g}" if isinstance(value, float) and math.isfinite(value) else "-"
+
+
+def json_safe(value: object) -> object:
+    """``value`` with non-finite floats as None (strict JSON has no NaN or Infinity)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
 
 
 def _short(reason: str) -> str:

@@ -56,13 +56,24 @@ def positive(text: str) -> float:
     return value
 
 
-def _check_writable(out: str) -> None:
+def port_number(text: str) -> int:
+    """An argparse type: a TCP port, 1 to 65535."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{value} is not a port (1 to 65535)")
+    return value
+
+
+def _check_writable(out: str, option: str = "--out") -> None:
     import os
     from pathlib import Path
 
     folder = Path(out).parent
     if not folder.is_dir() or not os.access(folder, os.W_OK):
-        raise OSError(f"cannot write {out}: {folder} is not a writable directory; pick another --out")
+        raise OSError(f"cannot write {out}: {folder} is not a writable directory; pick another {option}")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -187,7 +198,7 @@ def _terminate_as_interrupt() -> Iterator[None]:
 
 def _cmd_play(args: argparse.Namespace) -> int:
     from tflsim.playback import plot_recording, summarize
-    from tflsim.viewer import LOOPBACK, WebViewer, has_display, open_native
+    from tflsim.viewer import WebViewer, has_display, open_native
 
     summary = summarize(args.file)  # also validates the file before any viewer starts
     headless = not (args.summary or args.json or args.plot or args.web) and not has_display()
@@ -202,7 +213,15 @@ def _cmd_play(args: argparse.Namespace) -> int:
     if args.plot:
         print(f"wrote {plot_recording(args.file, args.plot)}", file=sys.stderr if args.json else sys.stdout)
     if args.web:
-        if args.bind != LOOPBACK:
+        import ipaddress
+
+        try:
+            address = ipaddress.ip_address(args.bind)
+        except ValueError:
+            raise UsageError(
+                f"--bind {args.bind!r} is not an IP address; e.g. --bind 127.0.0.1 (the default)"
+            ) from None
+        if not address.is_loopback:
             print(f"tflsim play: warning: serving on {args.bind}, reachable from other machines", file=sys.stderr)
         with WebViewer(args.file, port=args.port, bind=args.bind) as viewer:
             print(f"Rerun web viewer: {viewer.url}", file=sys.stderr if args.json else sys.stdout, flush=True)
@@ -226,7 +245,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     import os
     from pathlib import Path
 
-    from tflsim.bench import comparison, csv_rows, default_matrix, format_table, run_matrix
+    from tflsim.bench import comparison, csv_rows, default_matrix, format_table, json_safe, run_matrix
     from tflsim.report import write_report
 
     if args.from_results:
@@ -239,9 +258,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         print(f"wrote {write_report(rows, args.report)}")
         return 0
     split = lambda text: [item for item in (text or "").split(",") if item] or None  # noqa: E731
-    seeds = (
-        None if args.seeds is None else [int(s) for s in parse_numbers(args.seeds, option="--seeds", example="0,1,2")]
-    )
+    seeds = None if args.seeds is None else parse_numbers(args.seeds, option="--seeds", example="0,1,2")
+    if seeds is not None and any(s != int(s) or s < 0 for s in seeds):
+        raise UsageError(f"--seeds {args.seeds!r}: seeds are non-negative integers, e.g. --seeds 0,1,2")
+    seeds = None if seeds is None else [int(s) for s in seeds]
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    if args.report:
+        _check_writable(args.report, "--report")  # before the run, not after it
     options = {k: v for k, v in (("duration", args.duration), ("control_period", args.control_period)) if v is not None}
     cases = default_matrix(
         vehicles=split(args.vehicles),
@@ -267,11 +291,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     rows = run.finished
     table = comparison(rows)
     write_text_atomic(
-        out / "results.json",
+        out / "results.json",  # strict JSON: NaN and inf become null
         json.dumps(
-            {"rows": rows, "comparison": table, "interrupted": run.interrupted, "wall_s": run.wall_s},
+            json_safe({"rows": rows, "comparison": table, "interrupted": run.interrupted, "wall_s": run.wall_s}),
             indent=1,
             default=str,
+            allow_nan=False,
         ),
     )
     header, body = csv_rows(rows)
@@ -482,10 +507,10 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     play.add_argument("--plot", metavar="PNG", help="draw the trajectory over the path and the error over time")
     play.add_argument("--web", action="store_true", help="serve the web viewer (no display needed)")
-    play.add_argument("--port", type=int, help="web viewer port (default 9090, or a free one if taken)")
+    play.add_argument("--port", type=port_number, help="web viewer port (default 9090, or a free one if taken)")
     play.add_argument("--bind", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this machine only)")
     play.add_argument("--open", action="store_true", help="open the web viewer in a browser")
-    play.add_argument("--timeout", type=float, help="stop serving after this many seconds (default: Ctrl-C)")
+    play.add_argument("--timeout", type=positive, help="stop serving after this many seconds (default: Ctrl-C)")
     play.set_defaults(func=_cmd_play)
 
     bench = sub.add_parser("bench", help="compare controllers over vehicles x paths x scenarios x seeds")

@@ -50,13 +50,15 @@ class PathFollowingEnv(gym.Env):
     0       signed cross-track error of the output point (left +)           m
     1       heading error: direction of the output point's motion minus     rad
             the path's tangent at its closest point, in (-pi, pi]
-    2       speed of the output point                                       m/s
+    2       speed of the output point over the last control period          m/s
+            (at reset: the model's at nominal speed)
     3..     path curvature at the K look-ahead distances ahead of the       1/m
             closest point (``lookahead``, m; clamped to an open path's end;
             interpolated from a table every 0.5 m or finer)
     ..      transverse coordinates xi_1..xi_r = (alpha, L_f alpha, ...)      m, m/s,
             of the TFL law (alpha: signed distance; the trailer's r = 3      m/s^2
-            is Remark 4.4.2's approximation)
+            is Remark 4.4.2's approximation), at the measured speed
+            where the scenario measures it
     ..      the raw state x (only with ``include_state=True``)              per state
     ======  ==============================================================  ======
 
@@ -188,14 +190,16 @@ class PathFollowingEnv(gym.Env):
         self.episode += 1
         self._ended, self._reason, self._failed = False, "", False
         self._measured = self.rollout.measured_state()
+        self._previous_output = None
         return self._observation(), self._info("")
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self._ended:
             raise RuntimeError("the episode has ended; call reset() first")
-        u = float(
-            np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -self.vehicle.input_limit, self.vehicle.input_limit)
-        )
+        value = float(np.asarray(action, dtype=float).reshape(-1)[0])
+        if not np.isfinite(value):
+            raise ValueError(f"action {value!r} is not a finite number; the episode goes on from its last state")
+        u = min(max(value, -self.vehicle.input_limit), self.vehicle.input_limit)
         before = self.rollout.progress
         reason = self.rollout.apply(u)
         terminated = bool(reason)
@@ -248,8 +252,16 @@ class PathFollowingEnv(gym.Env):
         curvatures = np.interp(ahead, self._curvature_s, self._curvature)
         tx, ty = projection.tangent
         heading_error = math.atan2(tx * velocity[1] - ty * velocity[0], tx * velocity[0] + ty * velocity[1])
-        parts = [[projection.distance, heading_error, float(np.hypot(*velocity))], curvatures]
+        # Speed from the output point's motion over the last period (the model's own velocity would
+        # assume the nominal speed, e.g. during a stall).
+        previous = getattr(self, "_previous_output", None)
+        speed = (
+            float(np.hypot(*velocity)) if previous is None else float(np.hypot(*(y - previous))) / self.control_period
+        )
+        self._previous_output = y
+        parts = [[projection.distance, heading_error, speed], curvatures]
         if self._transverse is not None:
+            self._transverse.observe_speed(self.rollout.disturbances.measured_speed_factor(self.rollout.t))
             xi, _, _, _ = self._transverse.transverse(x)
             parts.append(np.nan_to_num(np.asarray(xi, dtype=float), nan=0.0, posinf=0.0, neginf=0.0))
         if self.include_state:
@@ -264,6 +276,7 @@ class PathFollowingEnv(gym.Env):
             "s": self.rollout.projection.s,
             "progress": self.rollout.progress,
             "cross_track_error": self.rollout.projection.distance,
+            "measured_speed_factor": self.rollout.disturbances.measured_speed_factor(self.rollout.t),
             "reason": reason,
         }
 

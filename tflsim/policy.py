@@ -21,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 
 from controllers import Controller, make_controller
+from controllers.registry import controller_defaults
 
 
 class ControllerPolicy:
@@ -40,6 +41,7 @@ class ControllerPolicy:
     def for_env(cls, env: gym.Env, name: str, **options: Any) -> ControllerPolicy:
         """The controller ``name`` (with ``options``) for ``env``'s vehicle and path."""
         base = env.unwrapped
+        options = {**controller_defaults(name, base.vehicle, base.path), **options}
         return cls(make_controller(name, base.vehicle, base.path, **options))
 
     def __call__(self, observation: np.ndarray, info: dict[str, Any]) -> np.ndarray:
@@ -47,5 +49,6 @@ class ControllerPolicy:
         if info["time"] == 0.0 and self._episode_time != 0.0:
             self.controller.reset()  # a new episode: forget projection hints and references
         self._episode_time = info["time"]
+        self.controller.observe_speed(info.get("measured_speed_factor", 1.0))
         self.last = self.controller.control(np.asarray(info["state"], dtype=float), info["time"])
         return np.array([self.last.u])

@@ -45,7 +45,7 @@ from tflsim.outline import vehicle_outlines
 from tflsim.result import Result
 
 #: Bumped when the layout changes; :func:`read_recording` refuses other versions.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: times packed as float64 in data/columns
 APPLICATION_ID = "tflsim"
 TIMELINE = "sim_time"
 #: Result field -> plotted entity.

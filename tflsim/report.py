@@ -33,7 +33,11 @@ def _pick(rows: Sequence[dict], *, scenario_prefix: str, seed_zero: bool) -> dic
 
 def _figure(vehicle: str, path_spec: str, rows: Sequence[dict]) -> Figure | None:
     start = _pick(rows, scenario_prefix="none", seed_zero=False)
-    stalls = sorted({r["scenario"] for r in rows if str(r["scenario"]).startswith("stall")})
+    # The stall with the speed measured first: the tracking-versus-regulation comparison.
+    stalls = sorted(
+        {r["scenario"] for r in rows if str(r["scenario"]).startswith("stall")},
+        key=lambda s: ("measured=1" not in s, s),
+    )
     stall = _pick([r for r in rows if stalls and r["scenario"] == stalls[0]], scenario_prefix="stall", seed_zero=True)
     if not start and not stall:
         return None
@@ -61,7 +65,7 @@ def _figure(vehicle: str, path_spec: str, rows: Sequence[dict]) -> Figure | None
     for controller, row in stall.items():
         top.plot(row["series"]["x"], row["series"]["y"], lw=1, label=controller)
         points.append(np.c_[row["series"]["x"], row["series"]["y"]])
-    top.set_aspect("equal", adjustable="datalim")
+    top.set_aspect("equal", adjustable="box")
     if points:  # zoom on where the vehicles went
         every = np.vstack(points)
         low, high = every.min(axis=0), every.max(axis=0)

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from scipy.integrate import solve_ivp
 
 from controllers.analysis import System, analyze
-from controllers.lie import lie_derivative
+from controllers.lie import bracket, lie_derivative
 from controllers.systems import example_3_1_1, example_3_5_1, example_3_5_2
 from tflsim.claims import Claim, Reproduction, check
 
@@ -63,7 +63,25 @@ def example_3_1_1_phase_curves(*, reduced: bool = False) -> Reproduction:
         for axes in (phase, series):
             axes.grid(alpha=0.3)
 
+    lf_h = [sp.simplify(lie_derivative(hi, f, x).subs(x[2], gamma_star[0])) for hi in (x[0], x[1])]
     claims = [
+        Claim(
+            "C3.0",
+            "Example 3.1.1",
+            "L_f^2 alpha = 0 and L_g L_f alpha = 1",
+            f"L_f^2 alpha = {sp.simplify(lf2)}, L_g L_f alpha = {lglf}",
+            check(sp.simplify(lf2) == 0 and lglf == 1),
+            "sympy Lie derivatives",
+        ),
+        Claim(
+            "C3.0b",
+            "Example 3.1.1, Assumption 3",
+            "L_f h = (3, 6 x1) on Gamma*",
+            f"L_f h = ({lf_h[0]}, {lf_h[1]}) on Gamma* (x3 = {gamma_star[0]}); still bounded away from 0 by its "
+            "first component 3",
+            check(sp.simplify(lf_h[1] - 6 * x[0]) == 0),
+            "sympy Lie derivatives on Gamma*",
+        ),
         Claim(
             "C3.1",
             "Example 3.1.1, eq. (3.6)",
@@ -129,6 +147,30 @@ def examples_3_5(*, reduced: bool = False) -> Reproduction:
     for tag, system, coordinate, degree in (("3.5.1", example_3_5_1(), 0, 2), ("3.5.2", example_3_5_2(), 3, 3)):
         report = analyze(system, step=0.1, points=points, per_cube=20)
         x, f, g = system.x, system.f, system.g
+        adfg = sp.simplify(bracket(f, g, x))
+        ad2 = sp.simplify(bracket(f, adfg, x))
+        g_adfg = sp.simplify(bracket(g, adfg, x))
+        rows.append(
+            Claim(
+                f"C{tag}0",
+                f"Example {tag}",
+                "Gamma* = {x1 = x3 = 0}"
+                + (" with x4 = 0" if system.n == 4 else "")
+                + ", n* = 1; ad_f g = (x3 - 1) d/dx1"
+                + (", ad_f^2 g = (1 - x3) d/dx4, [g, ad_f g] = (2 - x3) d/dx1" if system.n == 4 else ""),
+                f"Gamma* rows {report.zero_dynamics_rows}, n* = {report.n_star}; ad_f g = {list(adfg)}"
+                + (f", ad_f^2 g = {list(ad2)}, [g, ad_f g] = {list(g_adfg)}" if system.n == 4 else ""),
+                check(
+                    report.n_star == 1
+                    and sp.simplify(adfg[0] - (x[2] - 1)) == 0
+                    and (
+                        system.n == 3
+                        or (sp.simplify(ad2[3] - (1 - x[2])) == 0 and sp.simplify(g_adfg[0] - (2 - x[2])) == 0)
+                    )
+                ),
+                "controllers.analysis.zero_dynamics, controllers.lie.bracket",
+            )
+        )
         alpha = _flow_invariant(system, coordinate, 2)
         lie, coefficients = alpha, []
         for _ in range(degree):

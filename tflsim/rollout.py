@@ -23,7 +23,7 @@ from models import PhysicsOptions, Vehicle, VehiclePhysics
 from paths import Path
 from paths.projection import Projection
 from tflsim.ideal import rk4_step
-from tflsim.scenarios import Disturbances
+from tflsim.scenarios import Disturbances, ScenarioError
 
 
 def speed_parameter(vehicle: Vehicle) -> str:
@@ -155,6 +155,11 @@ class Rollout:
     ) -> None:
         self.vehicle, self.path, self.period = vehicle, path, period
         self.disturbances = disturbances
+        if backend == "ode" and disturbances.physics(physics) != physics:
+            raise ScenarioError(
+                f"scenario {disturbances.spec!r} changes MuJoCo's servos; the ode backend has none: "
+                "use the mujoco backend"
+            )
         self.plant = Plant(
             vehicle, backend=backend, period=period, physics=disturbances.physics(physics), ode_step=ode_step
         )
