@@ -58,7 +58,7 @@ def test_chapter_4_numbers(reproduced):
 
 def test_verdicts_match_the_recorded_discrepancies(reproduced):
     verdicts = {c["id"]: c["verdict"] for c in reproduced[1]["claims"]}
-    differ = ("C3.0b", "C3.2", "C3.3", "F1", "F3", "F4", "F5", "F6", "F7", "F8", "F9", "F10", "F11", "F12")
+    differ = ("C3.0b", "C3.2", "C3.3", *(f"F{k}" for k in (1, *range(3, 19))))
     for claim in differ:
         assert verdicts[claim] == "differs", claim
     assert sum(v == "reproduced" for v in verdicts.values()) == len(verdicts) - len(differ)

@@ -3,13 +3,15 @@ figures do not already cover), each recomputed here with sympy from the symbolic
 
 from __future__ import annotations
 
+import numpy as np
 import sympy as sp
 from matplotlib.figure import Figure
 
 from controllers.lie import bracket, lie_derivative
 from controllers.synthesis import Y1, Y2, derive
-from controllers.systems import example_3_5_2
+from controllers.systems import example_3_5_1, example_3_5_2
 from models import get_vehicle
+from paths import get_path
 from tflsim.claims import Claim, Reproduction, check
 
 
@@ -185,6 +187,81 @@ def printed_formulas(*, reduced: bool = False) -> Reproduction:
             f"L_g L_f^2 alpha = {lglf2} (the opposite sign; still nonzero near Gamma*, so the conclusion stands)",
             check(sp.simplify(lglf2 - printed) == 0),
             "sympy Lie derivatives of alpha = x4 e^(-x3)",
+        )
+    )
+
+    # (4.9): alpha_i = y2 - sum_j a_j^i (y1 - knot_i)^j, printed from j = 1.
+    graph = get_path("ontario-coarse")
+    points = graph.position(np.linspace(0.1, 0.9, 9) * graph.length)
+    with_a0 = max(abs(graph.implicit(p, kind="graph").value) for p in points)
+    a0 = graph.graph_coefficients[:, 0]
+    claims.append(
+        Claim(
+            "F13",
+            "(4.9), graph splines",
+            "alpha_i = y2 - sum from j = 1 of a_j^i (y1 - knot_i)^j",
+            f"with j from 0 (the segment's offset a_0^i, as in (4.8)) alpha_i vanishes on the path (max |alpha| = "
+            f"{with_a0:.1e} m at 9 points); dropping a_0^i shifts it by |a_0| up to {np.abs(a0).max():.4g} m",
+            "differs" if np.abs(a0).max() > 1e-9 and with_a0 < 1e-6 else "reproduced",
+            "paths.GraphSpline on the ontario-coarse spline",
+        )
+    )
+    # (4.10)'s yaw row at the reduction of Section 4.3 (m11 = m22 = m, m33 = 1, surge = sway = v).
+    m, speed = sp.symbols("m v", positive=True)
+    printed_yaw = sp.simplify((m / m - m / 1) * speed * speed)
+    claims.append(
+        Claim(
+            "F14",
+            "(4.10), hovercraft yaw row",
+            "(m11/m22 - m22/m33) x4 x5, reducing to (4.11)",
+            f"at m11 = m22 = m, m33 = 1, x4 = x5 = v it leaves the drift {printed_yaw}: (4.11) needs m = 1; the "
+            "vessel model's (m11 - m22)/m33 x4 x5 vanishes and gives (4.11) for any m",
+            "differs" if printed_yaw != 0 else "reproduced",
+            "sympy",
+        )
+    )
+    claims.append(
+        Claim(
+            "F15",
+            "Section 4.3.2",
+            "the coastline is 'a cubic spline with 3 knots', while the section requires C^3 "
+            "splines for bumpless switching",
+            f"a cubic is only C^2; tflsim's ontario-coarse is a quartic graph spline (degree {graph.degree})",
+            "differs",
+            "paths.GraphSpline",
+        )
+    )
+
+    # Text misprints, each checked against the system the rest of the example uses.
+    ex351 = example_3_5_1()
+    claims.append(
+        Claim(
+            "F16",
+            "Example 3.5.1, (3.16)",
+            "x1' = x2 + x1 u",
+            f"(3.15) and every later step use f = {list(ex351.f)}: x1' = x3 + x1 u",
+            "differs",
+            "controllers.systems.example_3_5_1 reproduces the example's Gamma*, ad_f g and alpha (C3.5.1*)",
+        )
+    )
+    claims.append(
+        Claim(
+            "F17",
+            "Example 3.5.2, (3.18)",
+            "Gamma subset of R^3; gamma_2 := y2",
+            f"the state has n = {example.n} components, so Gamma is in R^4; the second constraint is on y3 = x4",
+            "differs",
+            "controllers.systems.example_3_5_2",
+        )
+    )
+    claims.append(
+        Claim(
+            "F18",
+            "Section 4.2.2",
+            "'Figure 4.5 presents various simulation results'",
+            "the car's simulation results are Figure 4.7 (Figure 4.5 shows the car's coordinates)",
+            "differs",
+            "the thesis's figure list",
         )
     )
 
