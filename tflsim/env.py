@@ -277,6 +277,8 @@ class PathFollowingEnv(gym.Env):
             "progress": self.rollout.progress,
             "cross_track_error": self.rollout.projection.distance,
             "measured_speed_factor": self.rollout.disturbances.measured_speed_factor(self.rollout.t),
+            # The true output point's projection, when the measured state is the true one.
+            "projection": self.rollout.projection if self._measured is self.rollout.x else None,
             "reason": reason,
         }
 

@@ -153,7 +153,10 @@ def simulate(
             rollout.log(math.nan)
             break
         controller.observe_speed(rollout.disturbances.measured_speed_factor(t))
-        out = controller.control(rollout.measured_state(), t)
+        measured = rollout.measured_state()
+        if measured is rollout.x:  # no measurement noise: the loop's projection is the controller's too
+            controller.offer_projection(rollout.projection)
+        out = controller.control(measured, t)
         if out.singular:
             status, reason = "failed", f"controller singular at t = {t:.3f} s"
             rollout.log(math.nan, saturated=out.saturated, singular=True, xi=out.xi)
