@@ -111,6 +111,20 @@ def env_step() -> list[str]:
         f"| tflsim/Car-v0 step (1 ms: 2 physics steps) | {ours:.1f} us | InvertedPendulum-v5 {reference:.1f} us | "
         f"{reference / ours:.2f}x as fast (goal 3x) |"
     )
+    count = 1000
+    envs = gym.make_vec(
+        "tflsim/Car-v0", num_envs=count, vectorization_mode="vector_entry_point", path="indy", control_period=5e-4
+    )
+    envs.reset(seed=0)
+    actions = np.zeros((count, 1))
+    start = time.perf_counter()
+    for _ in range(200):
+        envs.step(actions)
+    rate = 200 * count / (time.perf_counter() - start)
+    rows.append(
+        f"| batched vector env, {count} cars, one physics step each | {rate / 1e6:.3f} M vehicle-steps/s | "
+        f"one env {1e6 / ours:.0f} steps/s | {rate * ours / 1e6:.0f}x one env's rate (goal: the many-vehicle rate) |"
+    )
     return rows
 
 

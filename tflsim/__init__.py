@@ -34,7 +34,12 @@ def _register_envs() -> None:
     for name in VEHICLES:
         env_id = f"tflsim/{name.capitalize()}-v0"
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point="tflsim.env:PathFollowingEnv", kwargs={"vehicle": name})
+            gymnasium.register(
+                id=env_id,
+                entry_point="tflsim.env:PathFollowingEnv",
+                vector_entry_point="tflsim.vector_env:PathFollowingVectorEnv",
+                kwargs={"vehicle": name},
+            )
 
 
 _register_envs()

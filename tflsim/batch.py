@@ -73,8 +73,8 @@ def _distance_jets(tangent: np.ndarray, kappa: np.ndarray, dkappa: np.ndarray, d
 class BatchTFL:
     """The TFL law of :class:`controllers.tfl.TFLController` (distance implicit function) for N states."""
 
-    def __init__(self, vehicle: Vehicle, path: Path, *, gains=None) -> None:
-        law, _ = abstract_law(vehicle.spec)
+    def __init__(self, vehicle: Vehicle, path: Path, *, gains=None, relative_degree: int | None = None) -> None:
+        law, _ = abstract_law(vehicle.spec, relative_degree)
         self.law, self.path, self.vehicle = law, path, vehicle
         self.gains = np.array(
             check_hurwitz(
@@ -94,20 +94,117 @@ class BatchTFL:
         y = self._output(list(x.T), self._params)
         return np.stack([np.broadcast_to(np.asarray(c, dtype=float), (len(x),)) for c in y], axis=1)
 
-    def control(self, x: np.ndarray, u_path: np.ndarray, seg: np.ndarray, distance: np.ndarray):
-        """(u (N,), singular (N,)) at states (N, n) whose output points project to (u_path, seg)."""
-        d = self.path._derivs(u_path, seg, 4)
-        geometry = frenet(d)
+    def terms(self, x: np.ndarray, u_path: np.ndarray, seg: np.ndarray, distance: np.ndarray):
+        """(xi (r, N), L_f^r alpha (N,), L_g L_f^(r-1) alpha (N,), curvature at the feet (N,))."""
+        geometry = frenet(self.path._derivs(u_path, seg, 4))
         jets = _distance_jets(geometry["T"], geometry["kappa"], geometry["dkappa"], distance)
         xi, drift, gain = self._fn(list(x.T), self._params, list(jets[:, : self._jet_length].T))
-        xi = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (len(x),)) for v in xi])
-        gain = np.broadcast_to(np.asarray(gain, dtype=float), (len(x),))
+        count = len(x)
+        xi = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in xi])
+        drift = np.broadcast_to(np.asarray(drift, dtype=float), (count,))
+        gain = np.broadcast_to(np.asarray(gain, dtype=float), (count,))
+        return xi, drift, gain, geometry["kappa"]
+
+    def control(self, x: np.ndarray, u_path: np.ndarray, seg: np.ndarray, distance: np.ndarray):
+        """(u (N,), singular (N,)) at states (N, n) whose output points project to (u_path, seg)."""
+        xi, drift, gain, kappa = self.terms(x, u_path, seg, distance)
+        geometry = {"kappa": kappa}
         with np.errstate(divide="ignore", invalid="ignore"):
             raw = (-np.asarray(drift) - self.gains @ xi) / gain
         singular = ~np.isfinite(raw) | (np.abs(gain) < 1e-9)
         singular |= np.any(x < self._lower, axis=1) | np.any(x > self._upper, axis=1)
         singular |= np.abs(geometry["kappa"] * distance) >= 1.0  # at or beyond the centre of curvature
         return np.clip(np.nan_to_num(raw, nan=0.0), -self.limit, self.limit), singular
+
+
+class BatchPlant:
+    """N copies of a vehicle in MuJoCo with their output points projected on a path.
+
+    Attributes:
+      x: (N, n) states. y: (N, 2) output points. u_path, segment, distance: (N,) their projections
+      (the path's parameter, its segment, the signed cross-track error in m). progress: (N,) m.
+    """
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        path: Path,
+        count: int,
+        *,
+        control_period: float,
+        physics: PhysicsOptions,
+        projection_iterations: int = 1,
+        relative_degree: int | None = None,
+    ) -> None:
+        self.vehicle, self.path, self.count = vehicle, path, count
+        self.law = BatchTFL(vehicle, path, relative_degree=relative_degree)
+        self.physics = VehiclePhysics.build(vehicle, options=physics)
+        model = self.physics.model
+        self.substeps = max(1, round(control_period / physics.timestep))
+        self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        nstate = mujoco.mj_stateSize(model, self._spec)
+        self.state = np.zeros((count, nstate))
+        self._scratch = mujoco.MjData(model)
+        self._qpos = slice(1, 1 + model.nq)  # FULLPHYSICS = (time, qpos, qvel, act, ...)
+        self._qvel = slice(1 + model.nq, 1 + model.nq + model.nv)
+        self._control = np.zeros((count, self.substeps, model.nu))  # u held over the period
+        self._runner = rollout.Rollout(nthread=1)
+        self._models, self._datas = [model] * count, [self._scratch]  # skip_checks wants tiled lists
+        self._out_state = np.empty((count, self.substeps, nstate))
+        self._out_sensor = np.empty((count, self.substeps, model.nsensordata))
+        self.iterations = projection_iterations
+        self.x = np.zeros((count, vehicle.n))
+
+    def reset(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
+        """Put vehicles ``which`` (default all) at states ``x`` (k, n), projecting them afresh.
+
+        Raises:
+          ValueError: a start outside the path's tube.
+        """
+        which = np.arange(self.count) if which is None else np.asarray(which)
+        model = self.physics.model
+        for i, xi in zip(which, x):
+            self.physics.set_state(self._scratch, xi)
+            mujoco.mj_getState(model, self._scratch, self.state[i], self._spec)
+        self.x[which] = x
+        y = self.law.outputs(np.atleast_2d(x))
+        u, seg, d = project_many(self.path, y, None, 0)
+        if np.any(np.abs(d) >= self.path.tube_radius):
+            raise ValueError("a start is outside the path's tube; start closer")
+        if not hasattr(self, "u_path"):
+            self.y, self.u_path = np.zeros((self.count, 2)), np.zeros(self.count)
+            self.segment, self.distance = np.zeros(self.count, dtype=int), np.zeros(self.count)
+            self.progress, self._s_last = np.zeros(self.count), np.zeros(self.count)
+        self.y[which], self.u_path[which], self.segment[which], self.distance[which] = y, u, seg, d
+        self.progress[which] = 0.0
+        self._s_last[which] = self.path.s_of_u(u)
+
+    def step(self, u: np.ndarray, frozen: np.ndarray | None = None) -> None:
+        """Advance every vehicle one control period with inputs ``u`` (N,); ``frozen`` ones stay put."""
+        self._control[:, :, self.physics.input_actuator] = u[:, None]
+        self._runner.rollout(
+            self._models,
+            self._datas,
+            self.state,
+            self._control,
+            nstep=self.substeps,
+            skip_checks=True,
+            state=self._out_state,
+            sensordata=self._out_sensor,
+        )
+        new = self._out_state[:, -1]
+        self.state = new.copy() if frozen is None else np.where(frozen[:, None], self.state, new)
+        self.x = self.physics.state_map.to_state(self.state[:, self._qpos], self.state[:, self._qvel])
+        self.y = self.law.outputs(self.x)
+        self.u_path, self.segment, self.distance = project_many(
+            self.path, self.y, self.u_path, self.iterations, self.segment
+        )
+        s_now = self.path.s_of_u(self.u_path)
+        ds = s_now - self._s_last
+        if self.path.closed:
+            ds = (ds + self.path.length / 2) % self.path.length - self.path.length / 2
+        self.progress = self.progress + (ds if frozen is None else np.where(frozen, 0.0, ds))
+        self._s_last = s_now
 
 
 def simulate_batch(
@@ -129,71 +226,38 @@ def simulate_batch(
     Raises:
       ValueError: a start outside the path's tube.
     """
-    law = BatchTFL(vehicle, path)
-    physics_model = VehiclePhysics.build(vehicle, options=physics)
-    model = physics_model.model
-    substeps = max(1, round(control_period / physics.timestep))
-    x = np.array([ic.resolve(vehicle, path) for ic in initials])
-    count = len(x)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    nstate = mujoco.mj_stateSize(model, spec)
-    state = np.zeros((count, nstate))
-    scratch = mujoco.MjData(model)
-    for i, xi in enumerate(x):
-        physics_model.set_state(scratch, xi)
-        mujoco.mj_getState(model, scratch, state[i], spec)
-    qpos = slice(1, 1 + model.nq)  # FULLPHYSICS = (time, qpos, qvel, act, ...)
-    qvel = slice(1 + model.nq, 1 + model.nq + model.nv)
-    control = np.zeros((count, substeps, model.nu))  # u held over the period
-    runner = rollout.Rollout(nthread=1)
-    models, datas = [model] * count, [scratch]  # skip_checks wants the tiled lists
-    y = law.outputs(x)
-    u_path, seg, distance = project_many(path, y, None, 0)
-    if np.any(np.abs(distance) >= path.tube_radius):
-        raise ValueError("a start is outside the path's tube; start closer")
+    count = len(initials)
+    plant = BatchPlant(
+        vehicle,
+        path,
+        count,
+        control_period=control_period,
+        physics=physics,
+        projection_iterations=projection_iterations,
+    )
+    plant.reset(np.array([ic.resolve(vehicle, path) for ic in initials]))
     steps = round(duration / control_period)
     rows_x = np.empty((steps + 1, count, vehicle.n))
     rows_u = np.full((steps + 1, count), np.nan)
     rows_e = np.empty((steps + 1, count))
     rows_p = np.empty((steps + 1, count))
-    progress = np.zeros(count)
-    s_last = path.s_of_u(u_path)
     alive = np.ones(count, dtype=bool)
     status, reason = ["ok"] * count, ["duration reached"] * count
-    out_state = np.empty((count, substeps, nstate))
-    out_sensor = np.empty((count, substeps, model.nsensordata))
     start = time.perf_counter()
     for k in range(steps + 1):
-        rows_x[k], rows_e[k], rows_p[k] = x, distance, progress
+        rows_x[k], rows_e[k], rows_p[k] = plant.x, plant.distance, plant.progress
         if k == steps:
             break
-        u, singular = law.control(x, u_path, seg, distance)
-        out = np.abs(distance) >= path.tube_radius
+        u, singular = plant.law.control(plant.x, plant.u_path, plant.segment, plant.distance)
+        out = np.abs(plant.distance) >= path.tube_radius
         for i in np.flatnonzero(alive & (singular | out)):
             alive[i] = False
             status[i] = "failed"
-            reason[i] = (
-                f"left the path's tube at t = {k * control_period:.3f} s"
-                if out[i]
-                else f"controller singular at t = {k * control_period:.3f} s"
-            )
+            t = k * control_period
+            reason[i] = f"left the path's tube at t = {t:.3f} s" if out[i] else f"controller singular at t = {t:.3f} s"
         u = np.where(alive, u, 0.0)
         rows_u[k] = np.where(alive, u, np.nan)
-        control[:, :, physics_model.input_actuator] = u[:, None]
-        runner.rollout(
-            models, datas, state, control, nstep=substeps, skip_checks=True, state=out_state, sensordata=out_sensor
-        )
-        new = out_state[:, -1]
-        state = np.where(alive[:, None], new, state)
-        x = physics_model.state_map.to_state(state[:, qpos], state[:, qvel])
-        y = law.outputs(x)
-        u_path, seg, distance = project_many(path, y, u_path, projection_iterations, seg)
-        s_now = path.s_of_u(u_path)
-        ds = s_now - s_last
-        if path.closed:
-            ds = (ds + path.length / 2) % path.length - path.length / 2
-        progress = progress + np.where(alive, ds, 0.0)
-        s_last = s_now
+        plant.step(u, frozen=~alive)
     wall = time.perf_counter() - start
     return BatchResult(
         times=np.arange(steps + 1) * control_period,

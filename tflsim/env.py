@@ -32,6 +32,13 @@ DEFAULT_PATHS = {
 }
 
 
+def curvature_table(path: Path, spacing: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """(s, kappa) every <= ``spacing`` m along ``path``: the look-ahead curvature is interpolated from
+    it (an exact arc-length inversion per look-ahead point would cost more than the physics)."""
+    s = np.linspace(0.0, path.length, max(64, int(path.length / spacing) + 1))
+    return s, path.curvature(s)
+
+
 class PathFollowingEnv(gym.Env):
     """A vehicle of the thesis following a path; the action is the vehicle's input ``u``.
 
@@ -142,10 +149,7 @@ class PathFollowingEnv(gym.Env):
         self.lookahead = np.asarray(
             lookahead if lookahead is not None else [0.0, 1.0, 2.0, 4.0] * np.array(self.nominal_speed), dtype=float
         )
-        # Curvature ahead from a table every <= 0.5 m (linear interpolation): an exact
-        # arc-length inversion per look-ahead point would cost more than the physics.
-        self._curvature_s = np.linspace(0.0, self.path.length, max(64, int(self.path.length / 0.5) + 1))
-        self._curvature = self.path.curvature(self._curvature_s)
+        self._curvature_s, self._curvature = curvature_table(self.path)
         self.time_limit = time_limit if time_limit is not None else 1.5 * self.path.length / self.nominal_speed
         self._lower, self._upper = self.vehicle.state_bounds()
         self._transverse = None

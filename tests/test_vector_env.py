@@ -1,0 +1,91 @@
+"""The batched vector environment: gymnasium's vector API, the single env's numbers, autoreset."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import tflsim  # noqa: F401  (registers the ids)
+from tflsim.vector_env import PathFollowingVectorEnv
+
+
+def make(count, **options):
+    return gym.make_vec("tflsim/Car-v0", num_envs=count, vectorization_mode="vector_entry_point", **options)
+
+
+def test_make_vec_gives_the_batched_env():
+    envs = make(4, path="circle:radius=100")
+    assert isinstance(envs, PathFollowingVectorEnv)
+    obs, _ = envs.reset(seed=0)
+    assert obs.shape == (4, 10) and envs.single_observation_space.contains(obs[0])
+    assert envs.action_space.shape == (4, 1)
+
+
+def test_observations_equal_the_single_envs():
+    starts = {
+        "s": np.array([0.0, 40.0, 90.0]),
+        "offset": np.array([0.5, -0.3, 0.0]),
+        "heading_offset": np.array([0.02, 0.0, -0.03]),
+    }
+    envs = make(3, path="indy", control_period=1e-3, projection_iterations=3)
+    batched, _ = envs.reset(seed=0, options=starts)
+    actions = np.array([[0.02], [-0.01], [0.0]])
+    singles = []
+    for i in range(3):
+        env = gym.make("tflsim/Car-v0", path="indy", control_period=1e-3)
+        obs, _ = env.reset(seed=0, options={key: float(value[i]) for key, value in starts.items()})
+        trace = [obs]
+        for _ in range(40):
+            obs, *_ = env.step(actions[i])
+            trace.append(obs)
+        singles.append(np.array(trace))
+    trace = [batched]
+    for _ in range(40):
+        batched, rewards, terminated, truncated, _ = envs.step(actions)
+        assert not (terminated | truncated).any() and np.all(np.isfinite(rewards))
+        trace.append(batched)
+    trace = np.array(trace)
+    for i in range(3):
+        assert np.allclose(trace[:, i], singles[i], rtol=1e-6, atol=1e-9), i
+
+
+def test_the_same_seed_gives_the_same_batch():
+    a, b = make(5, path="circle:radius=100"), make(5, path="circle:radius=100")
+    first, _ = a.reset(seed=11)
+    again, _ = b.reset(seed=11)
+    assert np.array_equal(first, again)
+    for _ in range(20):
+        first, ra, *_ = a.step(np.full((5, 1), 0.01))
+        again, rb, *_ = b.step(np.full((5, 1), 0.01))
+    assert np.array_equal(first, again) and np.array_equal(ra, rb)
+
+
+def test_a_finished_sub_env_resets_on_the_next_step():
+    envs = gym.make_vec(
+        "tflsim/Unicycle-v0",
+        num_envs=2,
+        vectorization_mode="vector_entry_point",
+        path="circle:radius=2",
+        offset_range=0.2,
+        heading_range=0.0,
+    )
+    envs.reset(seed=0, options={"offset": np.array([0.0, -1.9]), "heading_offset": np.array([0.0, -1.5])})
+    steps = 0
+    while steps < 200:
+        obs, rewards, terminated, truncated, _ = envs.step(np.zeros((2, 1)))
+        steps += 1
+        if terminated[1]:
+            break
+    assert terminated[1] and not terminated[0] and not truncated.any() and steps < 50
+    obs, rewards, terminated, truncated, _ = envs.step(np.zeros((2, 1)))
+    assert rewards[1] == 0.0 and not (terminated[1] or truncated[1]) and abs(obs[1, 0]) <= 0.2  # a fresh start
+
+
+def test_bad_input_is_refused():
+    with pytest.raises(ValueError, match="num_envs"):
+        PathFollowingVectorEnv(0)
+    envs = make(2, path="circle:radius=100")
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        envs.step(np.array([[np.nan], [0.0]]))
+    with pytest.raises(ValueError, match="unknown"):
+        envs.reset(options={"speed": [1, 2]})
