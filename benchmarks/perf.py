@@ -6,8 +6,10 @@ Prints the Markdown section recorded in BENCHMARKS.md:
 
 1. One vehicle, control at every physics step, recording on, against the raw mj_step loop.
 2. Many vehicles (tflsim.batch) against raw mujoco.rollout of the same model, N = 10 .. 1000.
-3. The gymnasium env step against gymnasium's InvertedPendulum-v5 step.
-4. Start-up: `tflsim run` to its first simulated step.
+3. The gymnasium env step against gymnasium's InvertedPendulum-v5 step, and the batched vector env.
+4. Per-step cost against the number of path waypoints (40 and 100,000).
+5. `tflsim bench --quick` on 1 and 2 worker processes.
+6. Start-up: `tflsim run` to its first simulated step.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from mujoco import rollout
 import tflsim  # noqa: F401  (registers the envs)
 from controllers import make_controller
 from models import PhysicsOptions, VehiclePhysics, get_vehicle
-from paths import get_path
+from paths import get_path, spline_through
 from tflsim.batch import simulate_batch
 from tflsim.recording import write_recording
 from tflsim.simulation import InitialCondition, SimulationOptions, simulate
@@ -128,6 +130,34 @@ def env_step() -> list[str]:
     return rows
 
 
+def path_length() -> list[str]:
+    """Closed-loop cost per step on the same loop sampled by 40 and by 100,000 waypoints."""
+    car = get_vehicle("car")
+    costs = {}
+    for count in (40, 100_000):
+        angle = np.linspace(0.0, 2 * np.pi, count, endpoint=False)
+        loop = spline_through(np.c_[800 * np.cos(angle), 500 * np.sin(angle)], closed=True, name=f"{count}")
+        result = simulate(car, loop, make_controller("tfl", car, loop), options=SimulationOptions(duration=4.0))
+        costs[count] = result.wall_time / len(result.times) * 1e6
+    return [
+        f"| closed loop on a 40-waypoint and a 100,000-waypoint path | {costs[40]:.1f} and {costs[100_000]:.1f} "
+        f"us/step | | {costs[100_000] / costs[40]:.2f}x (goal <= 1.5x) |"
+    ]
+
+
+def bench_workers() -> list[str]:
+    from tflsim.bench import default_matrix, run_matrix
+
+    cases = default_matrix(quick=True)
+    walls = {}
+    for workers in (1, 2):
+        walls[workers] = run_matrix(cases, workers=workers).wall_s
+    return [
+        f"| `tflsim bench --quick` ({len(cases)} runs) on 1 and 2 workers | {walls[1]:.1f} s and {walls[2]:.1f} s | | "
+        f"{walls[1] / walls[2]:.2f}x faster on 2 |"
+    ]
+
+
 def start_up() -> list[str]:
     command = [sys.executable, "-m", "tflsim.cli", "run", "car", "indy", "--duration", "0.001", "--out", ""]
     times = []
@@ -143,7 +173,7 @@ def main() -> None:
     print(f"Machine: {machine()}; one thread.\n")
     print("| what | measured | reference (same run) | ratio |")
     print("|---|---|---|---|")
-    for rows in (one_vehicle(), many_vehicles(), env_step(), start_up()):
+    for rows in (one_vehicle(), many_vehicles(), env_step(), path_length(), bench_workers(), start_up()):
         print("\n".join(rows))
 
 
