@@ -8,6 +8,7 @@ Registered ids (after ``import tflsim``, or ``gymnasium.make("tflsim:tflsim/Car-
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
@@ -298,6 +299,9 @@ class PathFollowingEnv(gym.Env):
             model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
             try:
                 self._renderer = mujoco.Renderer(model, height, width)
+                # Closed at interpreter exit too (weakref finalizers run before module teardown),
+                # so an env left open does not print the renderer's teardown traceback.
+                self._finalizer = weakref.finalize(self, self._renderer.close)
             except Exception as error:  # no OpenGL context: name the fix
                 raise RuntimeError(
                     f"MuJoCo cannot render here ({error}); without a display set MUJOCO_GL=osmesa (Debian: "
@@ -363,5 +367,5 @@ class PathFollowingEnv(gym.Env):
     def close(self) -> None:
         self._finish_recording()
         if self._renderer is not None:
-            self._renderer.close()
+            self._finalizer()
             self._renderer = None
