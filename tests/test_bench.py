@@ -150,3 +150,15 @@ def test_a_dying_worker_fails_only_its_own_row():
 def test_weak_servos_on_the_ode_backend_is_refused():
     row = run_case(small(scenario="weak-servos"))
     assert row["status"] == "failed" and "ode backend has none" in row["reason"]
+
+
+def test_the_ray_executor_gives_the_local_numbers():
+    pytest.importorskip("ray", reason="RAY TEST NOT RUN: pip install ray (the test extra has it)")
+    cases = [small(seed=1), small(seed=2, controller="tracking"), small(seed=0, scenario="stall:start=0.5,duration=1")]
+    local = run_matrix(cases, workers=2).rows
+    remote = run_matrix(cases, workers=2, executor="ray").rows  # starts and stops a local Ray instance
+    for a, b in zip(local, remote):
+        assert (a["status"], a["reason"], a["offset_m"]) == (b["status"], b["reason"], b["offset_m"])
+        for name, value in a["metrics"].items():
+            if name != "steps_per_s":  # wall clock
+                assert b["metrics"][name] == pytest.approx(value, rel=0, abs=0, nan_ok=True), name

@@ -235,17 +235,26 @@ def run_matrix(
     *,
     workers: int = 1,
     on_row: Callable[[int, int], None] | None = None,
+    executor: str = "local",
+    ray_address: str | None = None,
 ) -> BenchRun:
     """Run ``cases`` in ``workers`` processes (1: in this process); Ctrl-C keeps the finished rows.
 
     Args:
       on_row: called with (rows done, total) after each row.
+      executor: ``"local"`` (this machine's processes) or ``"ray"`` (a Ray cluster: the one at
+        ``ray_address`` or ``RAY_ADDRESS``, else a local instance with ``workers`` CPUs started
+        and stopped here). Each case is computed the same way by either, so the rows agree.
     """
+    if executor not in ("local", "ray"):
+        raise ValueError(f"executor must be 'local' or 'ray', got {executor!r}")
     run = BenchRun(list(cases), [None] * len(cases))
     start = time.perf_counter()
     done = 0
     try:
-        if workers <= 1:
+        if executor == "ray":
+            _run_ray(cases, run, workers, on_row, ray_address)
+        elif workers <= 1:
             for i, case in enumerate(cases):
                 run.rows[i] = run_case(case)
                 done += 1
@@ -261,6 +270,41 @@ def run_matrix(
         run.interrupted = True
     run.wall_s = time.perf_counter() - start
     return run
+
+
+def _run_ray(
+    cases: Sequence[Case], run: BenchRun, workers: int, on_row: Callable[[int, int], None] | None, address: str | None
+) -> None:
+    """Run every case as a Ray task; a failed task is a failed row, the rest go on."""
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError("the ray executor needs Ray: pip install 'tflsim[ray]' (or ray)") from None
+    started = not ray.is_initialized()
+    if started:
+        options = {"address": address} if address else {"num_cpus": workers}
+        ray.init(include_dashboard=False, log_to_driver=False, **options)
+    remote = ray.remote(run_case)
+    refs = {remote.remote(case): i for i, case in enumerate(cases)}
+    pending = list(refs)
+    try:
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            for ref in finished:
+                i = refs[ref]
+                try:
+                    run.rows[i] = ray.get(ref)
+                except Exception as error:  # the task's process died, or Ray lost it
+                    run.rows[i] = _lost_row(cases[i], f"ray task failed: {type(error).__name__}: {error}")
+                if on_row:
+                    on_row(sum(r is not None for r in run.rows), len(cases))
+    except BaseException:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        if started:
+            ray.shutdown()
 
 
 def _run_pool(

@@ -287,7 +287,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     workers = args.workers or os.cpu_count() or 1
     print(f"tflsim bench: {len(cases)} runs on {min(workers, len(cases))} worker(s)", file=sys.stderr)
     with _progress_bar(enabled=sys.stderr.isatty(), label="bench") as bar:
-        run = run_matrix(cases, workers=workers, on_row=(lambda done, total: bar(done / total)) if bar else None)
+        run = run_matrix(
+            cases,
+            workers=workers,
+            on_row=(lambda done, total: bar(done / total)) if bar else None,
+            executor=args.executor,
+            ray_address=args.ray_address,
+        )
     rows = run.finished
     table = comparison(rows)
     write_text_atomic(
@@ -527,6 +533,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--control-period", type=positive, help="s (default 2 ms)")
     bench.add_argument("--backend", default="mujoco", choices=["mujoco", "ode"])
     bench.add_argument("--workers", type=int, help="worker processes (default: the core count)")
+    bench.add_argument(
+        "--executor", default="local", choices=["local", "ray"], help="where the runs go (default local)"
+    )
+    bench.add_argument("--ray-address", help="a Ray cluster's address (default: RAY_ADDRESS, else a local instance)")
     bench.add_argument("--quick", action="store_true", help="a small matrix for a first look (well under a minute)")
     bench.add_argument("--out", default="bench-results", help="folder for results.json and results.csv")
     bench.add_argument("--record", action="store_true", help="also keep an .rrd per run in --out")
