@@ -158,6 +158,23 @@ def bench_workers() -> list[str]:
     ]
 
 
+def memory() -> list[str]:
+    """Peak traced memory of a 60 s run at 1 kHz, extrapolated to one hour (results are kept in memory)."""
+    import tracemalloc
+
+    car, track = get_vehicle("car"), get_path("indy")
+    controller = make_controller("tfl", car, track)
+    tracemalloc.start()
+    result = simulate(car, track, controller, options=SimulationOptions(duration=60.0, control_period=1e-3))
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    per_hour = peak / 60.0 * 3600.0 / 1e9
+    return [
+        f"| memory of a 60 s run at 1 kHz ({len(result.times)} rows) | {peak / 1e6:.0f} MB peak | | "
+        f"grows linearly: about {per_hour:.1f} GB per simulated hour (goal: flat) |"
+    ]
+
+
 def start_up() -> list[str]:
     command = [sys.executable, "-m", "tflsim.cli", "run", "car", "indy", "--duration", "0.001", "--out", ""]
     times = []
@@ -173,7 +190,7 @@ def main() -> None:
     print(f"Machine: {machine()}; one thread.\n")
     print("| what | measured | reference (same run) | ratio |")
     print("|---|---|---|---|")
-    for rows in (one_vehicle(), many_vehicles(), env_step(), path_length(), bench_workers(), start_up()):
+    for rows in (one_vehicle(), many_vehicles(), env_step(), path_length(), bench_workers(), memory(), start_up()):
         print("\n".join(rows))
 
 
