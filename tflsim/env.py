@@ -227,22 +227,22 @@ class PathFollowingEnv(gym.Env):
         self._measured = self.rollout.measured_state() if not (terminated and "diverged" in reason) else self.rollout.x
         if terminated or truncated:
             self._ended = True
-            self.rollout.log(math.nan)
+            self.rollout.record(math.nan)
             self._reason, self._failed = reason, terminated
             self._finish_recording()
         return self._observation(), float(reward), terminated, truncated, self._info(reason)
 
     def episode_result(self) -> Result:
         """The episode so far as a :class:`~tflsim.result.Result` (the simulator's type)."""
-        rows = self.rollout.rows if self._ended else [*self.rollout.rows, self.rollout.row(math.nan)]
         return build_result(
-            rows,
+            self.rollout.log,
             self.path,
             target_progress=self.path.length if self.path.closed else self.rollout.target_progress,
             started_on_path=self.initial.on_path,
             status="failed" if self._failed else "ok",
             reason=self._reason or "running",
             wall_time=math.nan,
+            extra_row=None if self._ended else self.rollout.row(math.nan),
         )
 
     # ------------------------------------------------------------------ observation
@@ -342,7 +342,7 @@ class PathFollowingEnv(gym.Env):
             scene.ngeom += 1
 
     def _finish_recording(self) -> None:
-        if self.render_mode != "rerun" or not getattr(self, "initial", None) or not self.rollout.rows:
+        if self.render_mode != "rerun" or not getattr(self, "initial", None) or len(self.rollout.log) == 0:
             return
         if getattr(self, "_recorded_episode", None) == self.episode:
             return

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,17 +73,49 @@ def motion_series(times: np.ndarray, points: np.ndarray, tangents: np.ndarray) -
     return speeds, np.arctan2(-cross, dot)
 
 
-def _padded(rows: tuple[tuple[float, ...], ...]) -> np.ndarray:
-    """(k, r) array of rows of up to r numbers, NaN where a row is shorter."""
-    width = max(len(row) for row in rows)
-    out = np.full((len(rows), width), np.nan)
-    for k, row in enumerate(rows):
-        out[k, : len(row)] = row
-    return out
+class RowLog:
+    """A run's rows appended one at a time into numpy chunks.
+
+    A row as Python objects (arrays, floats, tuples) takes about 1 kB; here it takes
+    8 (10 + n + r) bytes. Columns: t, u, error, progress, saturated, singular, slip, s,
+    then x (n), y (2) and xi (r: the first row's width; shorter rows are NaN-padded).
+    """
+
+    CHUNK = 4096
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self._chunks: list[np.ndarray] = []
+        self._used = 0
+        self._width: int | None = None
+
+    def __len__(self) -> int:
+        return max(0, (len(self._chunks) - 1) * self.CHUNK + self._used) if self._chunks else 0
+
+    def append(self, t, x, u, error, progress, saturated, singular, slip, y, s, xi) -> None:
+        """Add one row (see :class:`RowLog`)."""
+        if self._width is None:
+            self._width = len(xi)
+        if not self._chunks or self._used == self.CHUNK:
+            self._chunks.append(np.full((self.CHUNK, 10 + self.n + self._width), np.nan))
+            self._used = 0
+        row = self._chunks[-1][self._used]
+        row[:8] = (t, u, error, progress, saturated, singular, slip, s)
+        row[8 : 8 + self.n] = x
+        row[8 + self.n : 10 + self.n] = y
+        width = min(len(xi), self._width)
+        row[10 + self.n : 10 + self.n + width] = xi[:width]
+        self._used += 1
+
+    def table(self) -> np.ndarray:
+        """All rows, (k, 10 + n + r)."""
+        if not self._chunks:
+            return np.zeros((0, 10 + self.n))
+        return np.concatenate([*self._chunks[:-1], self._chunks[-1][: self._used]])
 
 
 def build_result(
-    rows: Sequence,
+    log: RowLog,
     path: Path,
     *,
     target_progress: float,
@@ -92,28 +123,35 @@ def build_result(
     status: str,
     reason: str,
     wall_time: float,
+    extra_row: tuple | None = None,
 ) -> Result:
-    """A :class:`Result` from logged rows (objects with ``t, x, u, error, progress, saturated,
-    singular, slip, y, s, xi``); the motion series come from the output points."""
-    times = np.array([r.t for r in rows])
-    points = np.array([r.y for r in rows]).reshape(-1, 2)
-    path_s = np.array([r.s for r in rows])
+    """A :class:`Result` from a run's :class:`RowLog` (and one more row, e.g. an episode's current
+    state); the motion series come from the output points."""
+    table = log.table()
+    if extra_row is not None:
+        extra = RowLog(log.n)
+        extra._width = table.shape[1] - 10 - log.n
+        extra.append(*extra_row)
+        table = np.vstack([table, extra.table()])
+    n = log.n
+    times, path_s = table[:, 0], table[:, 7]
+    points = table[:, 8 + n : 10 + n]
     tangents = path.frenet(np.mod(path_s, path.length) if path.closed else path_s)["T"].reshape(-1, 2)
     speeds, heading_errors = motion_series(times, points, tangents)
     return Result(
         times=times,
-        states=np.array([r.x for r in rows]),
-        inputs=np.array([r.u for r in rows], dtype=float),
-        errors=np.array([r.error for r in rows], dtype=float),
-        progress=np.array([r.progress for r in rows], dtype=float),
-        saturated=np.array([r.saturated for r in rows], dtype=bool),
-        singular=np.array([r.singular for r in rows], dtype=bool),
-        max_slip=np.array([r.slip for r in rows], dtype=float),
+        states=table[:, 8 : 8 + n],
+        inputs=table[:, 1],
+        errors=table[:, 2],
+        progress=table[:, 3],
+        saturated=table[:, 4].astype(bool),
+        singular=table[:, 5].astype(bool),
+        max_slip=table[:, 6],
         output_points=points,
         path_s=path_s,
         speeds=speeds,
         heading_errors=heading_errors,
-        xi=_padded([r.xi for r in rows]),
+        xi=table[:, 10 + n :],
         target_progress=target_progress,
         path_length=path.length,
         path_closed=path.closed,

@@ -14,7 +14,7 @@ on ``[t_k, t_k+1)``; the last row (the state the run ended in) has no input (NaN
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -23,6 +23,7 @@ from models import PhysicsOptions, Vehicle, VehiclePhysics
 from paths import Path
 from paths.projection import Projection
 from tflsim.ideal import rk4_step
+from tflsim.result import RowLog
 from tflsim.scenarios import Disturbances, ScenarioError
 
 
@@ -114,21 +115,6 @@ class Plant:
         return 0.0, False
 
 
-@dataclass
-class _Row:
-    t: float
-    x: np.ndarray
-    u: float
-    error: float
-    progress: float
-    saturated: bool
-    singular: bool
-    slip: float
-    y: np.ndarray
-    s: float
-    xi: tuple[float, ...]
-
-
 class Rollout:
     """A run in progress: plant, projection, progress, disturbances and the row log.
 
@@ -165,7 +151,7 @@ class Rollout:
         )
         self.seed = seed
         self.max_slip_ratio = max_slip_ratio
-        self.rows: list[_Row] = []
+        self.log = RowLog(vehicle.n)
 
     @property
     def x(self) -> np.ndarray:
@@ -197,7 +183,7 @@ class Rollout:
         self.start_s = self.projection.s
         self.progress, self.slip, self.step_count = 0.0, 0.0, 0
         self.speed = float(np.hypot(*self.vehicle.fgh(self.plant.x)[0][:2]))  # the steered point's, in the twin
-        self.rows = []
+        self.log = RowLog(self.vehicle.n)
         return self.projection
 
     @property
@@ -209,9 +195,10 @@ class Rollout:
         """The state as a controller sees it (with any measurement noise), (n,)."""
         return self.disturbances.measure(self.plant.x, self.vehicle, self.rng)
 
-    def row(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> _Row:
-        """The row of the current state with the input ``u`` applied from now (NaN: none)."""
-        return _Row(
+    def row(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> tuple:
+        """The row of the current state with the input ``u`` applied from now (NaN: none), as
+        :meth:`tflsim.result.RowLog.append` takes it."""
+        return (
             self.t,
             self.plant.x,
             u,
@@ -225,16 +212,17 @@ class Rollout:
             xi,
         )
 
-    def log(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> None:
+    def record(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> None:
         """Append :meth:`row` to the log."""
-        self.rows.append(self.row(u, saturated=saturated, singular=singular, xi=xi))
+        self.log.append(*self.row(u, saturated=saturated, singular=singular, xi=xi))
 
     def apply(self, u: float, *, saturated: bool = False, singular: bool = False, xi: tuple[float, ...] = ()) -> str:
         """Apply the commanded ``u`` for one period (through any actuator disturbance), logging the
         current row with the input the vehicle got; returns ``""`` or why the run diverged."""
         t, dt = self.t, self.period
+        s_before = self.projection.s
         applied = self.disturbances.actuate(u, self.vehicle.input_limit, dt, self.memory)
-        self.log(applied, saturated=saturated, singular=singular, xi=xi)
+        self.record(applied, saturated=saturated, singular=singular, xi=xi)
         push = self.disturbances.push(t, dt, self.rng)
         if push:
             x = self.plant.x.copy()
@@ -256,7 +244,7 @@ class Rollout:
             return f"simulation diverged at t = {self.t:.3f} s{why}"
         self.y = self.vehicle.output(x)
         self.projection = self.path.project(self.y, hint=self.projection)
-        ds = self.projection.s - self.rows[-1].s
+        ds = self.projection.s - s_before
         if self.path.closed:
             ds = (ds + self.path.length / 2) % self.path.length - self.path.length / 2
         self.progress += ds

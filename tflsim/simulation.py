@@ -145,12 +145,12 @@ def simulate(
         laps_done = rollout.completed(options.laps) if options.duration is None or not path.closed else ""
         reason = laps_done or ("duration reached" if t >= duration - 1e-9 else "")
         if reason:
-            rollout.log(math.nan)
+            rollout.record(math.nan)
             break
         reason = rollout.left_tube()
         if reason:
             status = "failed"
-            rollout.log(math.nan)
+            rollout.record(math.nan)
             break
         controller.observe_speed(rollout.disturbances.measured_speed_factor(t))
         measured = rollout.measured_state()
@@ -159,7 +159,7 @@ def simulate(
         out = controller.control(measured, t)
         if out.singular:
             status, reason = "failed", f"controller singular at t = {t:.3f} s"
-            rollout.log(math.nan, saturated=out.saturated, singular=True, xi=out.xi)
+            rollout.record(math.nan, saturated=out.saturated, singular=True, xi=out.xi)
             break
         reason = rollout.apply(out.u, saturated=out.saturated, singular=out.singular, xi=out.xi)
         if reason:
@@ -169,7 +169,7 @@ def simulate(
     if on_progress is not None:
         on_progress(1.0)
     return build_result(
-        rollout.rows,
+        rollout.log,
         path,
         target_progress=target,
         started_on_path=initial.on_path,
