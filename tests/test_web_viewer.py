@@ -7,6 +7,7 @@ test is skipped with the reason; under CI (``CI`` set) a missing browser is a fa
 
 import json
 import os
+import select
 import shutil
 import socket
 import subprocess
@@ -64,7 +65,13 @@ def test_the_web_viewer_shows_the_recording_in_headless_chromium(recording, tmp_
         url = None
         deadline = time.monotonic() + 30
         while url is None and time.monotonic() < deadline:
+            # Wait for output with a timeout: a silent server must not hang the test.
+            ready, _, _ = select.select([server.stdout], [], [], max(0.0, deadline - time.monotonic()))
+            if not ready:
+                break
             line = server.stdout.readline()
+            if not line:
+                break
             if line.startswith("Rerun web viewer: "):
                 url = line.split(": ", 1)[1].strip()
         assert url and url.startswith("http://127.0.0.1:") and "renderer=webgl" in url
