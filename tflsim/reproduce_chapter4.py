@@ -110,7 +110,7 @@ def unicycle_circle(*, reduced: bool = False) -> Reproduction:
     )
 
 
-def _vehicle_on_tracks(name: str, tracks: list[tuple[str, str]], *, reduced: bool, duration: float, offset: float):
+def _vehicle_on_tracks(name: str, tracks: list[tuple[str, str]], *, duration: float, offset: float):
     vehicle = get_vehicle(name)
     runs = []
     for spec, implicit in tracks:
@@ -139,81 +139,78 @@ def _track_figure(title: str, runs):
     return draw
 
 
-def car_indy(*, reduced: bool = False) -> Reproduction:
-    """Fig. 4.7: the car (v = 50, l = 15, gains 6, 7, 8) on the 38-knot quartic spline of the Indy track,
-    in the thesis's graph-spline form and as the closed circuit, from 1 m off the path."""
-    duration = 15.0 if reduced else 50.0
-    car, runs = _vehicle_on_tracks(
-        "car", [("indy-graph", "graph"), ("indy", "distance")], reduced=reduced, duration=duration, offset=1.0
-    )
-    law = derive(car.symbolic())
+def _vehicle_on_its_tracks(
+    name: str,
+    title: str,
+    vehicle_name: str,
+    tracks: list[tuple[str, str]],
+    *,
+    duration: float,
+    ids: tuple[str, str],
+    wheres: tuple[str, str],
+    follows: str,
+    labels: str,
+    figure_title: str,
+) -> Reproduction:
+    """A relative-degree claim from the derived law and a convergence claim from MuJoCo runs from
+    1 m off each track (the car's and the hovercraft's figures)."""
+    vehicle, runs = _vehicle_on_tracks(vehicle_name, tracks, duration=duration, offset=1.0)
+    law = derive(vehicle.symbolic())
     settled = [float(np.abs(r.errors[r.times > 10.0]).max()) for *_, r in runs]
     claims = [
         Claim(
-            "C4.4",
-            "Section 4.2.1, (4.7)",
-            "the car's path constraint has relative degree 3",
+            ids[0],
+            wheres[0],
+            f"the {vehicle_name}'s path constraint has relative degree 3",
             f"r = {law.relative_degree}; L_g alpha = L_g L_f alpha = 0 identically",
             check(law.relative_degree == 3),
             "controllers.synthesis.derive (abstract gamma)",
         ),
         Claim(
-            "C4.5",
-            "Fig. 4.7",
-            "the car converges to the Indy spline and follows it (graph-spline switching is bumpless)",
-            f"max |e| after 10 s: {', '.join(f'{e:.3f}' for e in settled)} m (graph form, closed circuit)",
+            ids[1],
+            wheres[1],
+            follows,
+            f"max |e| after 10 s: {', '.join(f'{e:.3f}' for e in settled)} m ({labels})",
             check(max(settled) < 0.1),
             "tflsim.simulate, MuJoCo, dt 0.5 ms, control 1 ms",
         ),
     ]
     return Reproduction(
+        name, title, claims, {"settled_error_max_m": max(settled)}, _track_figure(figure_title, runs), runs
+    )
+
+
+def car_indy(*, reduced: bool = False) -> Reproduction:
+    """Fig. 4.7: the car (v = 50, l = 15, gains 6, 7, 8) on the 38-knot quartic spline of the Indy track,
+    in the thesis's graph-spline form and as the closed circuit, from 1 m off the path."""
+    return _vehicle_on_its_tracks(
         "car",
         "Fig. 4.7 (car on the Toronto Indy track)",
-        claims,
-        {"settled_error_max_m": max(settled)},
-        _track_figure("Fig. 4.7: car, k = (6, 7, 8)", runs),
-        runs,
+        "car",
+        [("indy-graph", "graph"), ("indy", "distance")],
+        duration=15.0 if reduced else 50.0,
+        ids=("C4.4", "C4.5"),
+        wheres=("Section 4.2.1, (4.7)", "Fig. 4.7"),
+        follows="the car converges to the Indy spline and follows it (graph-spline switching is bumpless)",
+        labels="graph form, closed circuit",
+        figure_title="Fig. 4.7: car, k = (6, 7, 8)",
     )
 
 
 def hovercraft_ontario(*, reduced: bool = False) -> Reproduction:
     """Fig. 4.9: the hovercraft on the Lake Ontario coastline, the thesis's coarse graph spline and the
     OSM-derived shoreline."""
-    duration = 15.0 if reduced else 60.0
-    hovercraft, runs = _vehicle_on_tracks(
-        "hovercraft",
-        [("ontario-coarse", "graph"), ("ontario", "distance")],
-        reduced=reduced,
-        duration=duration,
-        offset=1.0,
-    )
-    law = derive(hovercraft.symbolic())
-    settled = [float(np.abs(r.errors[r.times > 10.0]).max()) for *_, r in runs]
-    claims = [
-        Claim(
-            "C4.6",
-            "Section 4.3.1, (4.12)",
-            "the hovercraft's path constraint has relative degree 3",
-            f"r = {law.relative_degree}",
-            check(law.relative_degree == 3),
-            "controllers.synthesis.derive",
-        ),
-        Claim(
-            "C4.7",
-            "Fig. 4.9",
-            "the hovercraft converges to the coastline and follows it",
-            f"max |e| after 10 s: {', '.join(f'{e:.3f}' for e in settled)} m (coarse spline, shoreline)",
-            check(max(settled) < 0.1),
-            "tflsim.simulate, MuJoCo",
-        ),
-    ]
-    return Reproduction(
+    return _vehicle_on_its_tracks(
         "hovercraft",
         "Fig. 4.9 (hovercraft on Lake Ontario)",
-        claims,
-        {"settled_error_max_m": max(settled)},
-        _track_figure("Fig. 4.9: hovercraft", runs),
-        runs,
+        "hovercraft",
+        [("ontario-coarse", "graph"), ("ontario", "distance")],
+        duration=15.0 if reduced else 60.0,
+        ids=("C4.6", "C4.7"),
+        wheres=("Section 4.3.1, (4.12)", "Fig. 4.9"),
+        follows="the hovercraft converges to the coastline and follows it",
+        labels="coarse spline, shoreline",
+        figure_title="Fig. 4.9: hovercraft",
     )
 
 
