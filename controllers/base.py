@@ -67,13 +67,15 @@ class Controller:
     def reset(self) -> None:
         """Forget the state of the previous run (projection hints, integrators)."""
 
-    def offer_projection(self, projection) -> None:
+    def offer_projection(self, projection, output=None) -> None:
         """A fresh projection of the vehicle's output point onto the path (a
-        :class:`paths.projection.Projection`): a warm start for a controller that projects the
-        same point itself, so the simulator's projection is not computed twice. Controllers that
-        keep a projection hint (``_hint``) take it; others ignore it."""
+        :class:`paths.projection.Projection`), and that point ``output`` (2,): a warm start for a
+        controller that projects a point itself, used as is when it projects this very point, so
+        the simulator's projection is not computed twice. Controllers that keep a projection hint
+        (``_hint``) take it; others ignore it."""
         if hasattr(self, "_hint"):
             self._hint = projection
+        self._offered = (projection, output)
 
     def observe_speed(self, factor: float) -> None:
         """The vehicle's speed is now ``factor`` x nominal (a measured speed, e.g. in a stall).

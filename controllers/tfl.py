@@ -94,6 +94,7 @@ class TFLController(Controller):
 
     def reset(self) -> None:
         self._hint = None
+        self._offered = (None, None)
         self._params = list(self.vehicle.params.values())
 
     def observe_speed(self, factor: float) -> None:
@@ -104,7 +105,11 @@ class TFLController(Controller):
     def transverse(self, x: np.ndarray) -> tuple[tuple[float, ...], float, float, bool]:
         """``(xi, L_f^r alpha, L_g L_f^(r-1) alpha, valid)`` at state ``x``."""
         y = self.vehicle.output(x)
-        jet, valid, _, projection = self.path.jet(y, kind=self.implicit_kind, hint=self._hint)
+        offered, point = getattr(self, "_offered", (None, None))
+        same = point is not None and point[0] == y[0] and point[1] == y[1]
+        jet, valid, _, projection = self.path.jet(
+            y, kind=self.implicit_kind, hint=self._hint, projection=offered if same else None
+        )
         if projection is not None:
             self._hint = projection
         xi, drift, gain = self._compiled(list(x), self._params, jet[: self._jet_length])

@@ -358,9 +358,18 @@ class Path:
     implicit_kinds: tuple[str, ...] = ("distance",)
 
     def jet(
-        self, y: np.ndarray, *, kind: str = "distance", hint: Projection | None = None
+        self,
+        y: np.ndarray,
+        *,
+        kind: str = "distance",
+        hint: Projection | None = None,
+        projection: Projection | None = None,
     ) -> tuple[list[float], bool, int, Projection | None]:
         """An implicit function's value and partials at ``y`` as a flat jet (the fast path).
+
+        Args:
+          hint: a nearby projection to start from.
+          projection: the projection of exactly this ``y``, already computed (it is used as is).
 
         Returns:
           (jet, valid, segment, projection): the jet in the order of
@@ -368,7 +377,7 @@ class Path:
           the closest point (for the signed distance, else ``None``).
         """
         if kind == "distance":
-            p = self.project(y, hint=hint)
+            p = projection if projection is not None else self.project(y, hint=hint)
             _, _, dx, dy, ddx, ddy, dddx, dddy = self._eval3(p.u, p.segment)
             speed2 = dx * dx + dy * dy
             speed = math.sqrt(speed2)

@@ -284,6 +284,7 @@ class PathFollowingEnv(gym.Env):
             "measured_speed_factor": self.rollout.disturbances.measured_speed_factor(self.rollout.t),
             # The true output point's projection, when the measured state is the true one.
             "projection": self.rollout.projection if self._measured is self.rollout.x else None,
+            "output": self.rollout.y,
             "reason": reason,
         }
 

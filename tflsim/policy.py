@@ -51,6 +51,6 @@ class ControllerPolicy:
         self._episode_time = info["time"]
         self.controller.observe_speed(info.get("measured_speed_factor", 1.0))
         if info.get("projection") is not None:
-            self.controller.offer_projection(info["projection"])
+            self.controller.offer_projection(info["projection"], info.get("output"))
         self.last = self.controller.control(np.asarray(info["state"], dtype=float), info["time"])
         return np.array([self.last.u])

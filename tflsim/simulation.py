@@ -155,7 +155,7 @@ def simulate(
         controller.observe_speed(rollout.disturbances.measured_speed_factor(t))
         measured = rollout.measured_state()
         if measured is rollout.x:  # no measurement noise: the loop's projection is the controller's too
-            controller.offer_projection(rollout.projection)
+            controller.offer_projection(rollout.projection, rollout.y)
         out = controller.control(measured, t)
         if out.singular:
             status, reason = "failed", f"controller singular at t = {t:.3f} s"
