@@ -79,6 +79,12 @@ def signed_distance(y1: float, y2: float, x: float, y: float, dx: float, dy: flo
     return side / math.hypot(dx, dy)
 
 
+def _beyond(y1: float, y2: float, x: float, y: float, dx: float, dy: float) -> bool:
+    """Whether ``(y1, y2)``, closest to the end point ``(x, y)`` with tangent ``(dx, dy)``, lies
+    beyond it; a point level with the end (a perpendicular foot, e.g. a start on the path) does not."""
+    return abs((y1 - x) * dx + (y2 - y) * dy) > STEP_TOLERANCE_M * math.sqrt(dx * dx + dy * dy)
+
+
 def newton(path: Path, y1: float, y2: float, u: float, seg: int) -> tuple[Projection, bool]:
     """Newton's method on |r(u) - y|^2 from ``u``; returns the result and whether it converged."""
     breaks = path._breaks_list
@@ -118,8 +124,7 @@ def newton(path: Path, y1: float, y2: float, u: float, seg: int) -> tuple[Projec
                 seg, u = 0, u - path.period
             else:
                 u, at_end = breaks[-1], True
-    if at_end and abs((y1 - x) * dx + (y2 - yy) * dy) <= STEP_TOLERANCE_M * math.sqrt(dx * dx + dy * dy):
-        at_end = False  # a perpendicular foot that happens to be an end point: not beyond the path
+    at_end = at_end and _beyond(y1, y2, x, yy, dx, dy)
     distance = signed_distance(y1, y2, x, yy, dx, dy, at_end)
     return Projection(u, seg, distance, (x, yy), at_end, path), converged
 
@@ -171,8 +176,7 @@ def cold_project(path: Path, y1: float, y2: float) -> Projection:
                 u, at_end = float(end), True
     seg = int(path._segment_of(np.array(u)))
     x, yy, dx, dy, _, _ = path._eval2(u, seg)
-    if at_end and abs((y1 - x) * dx + (y2 - yy) * dy) <= STEP_TOLERANCE_M * math.sqrt(dx * dx + dy * dy):
-        at_end = False  # a perpendicular foot that happens to be an end point: not beyond the path
+    at_end = at_end and _beyond(y1, y2, x, yy, dx, dy)
     return Projection(u, seg, signed_distance(y1, y2, x, yy, dx, dy, at_end), (x, yy), at_end, path)
 
 

@@ -26,7 +26,7 @@ from controllers.tfl import thesis_gains
 from models import PhysicsOptions, Vehicle, VehiclePhysics
 from paths import Path
 from paths.frenet import frenet
-from paths.implicit import THIRD_INDEX
+from paths.implicit import distance_jet
 from paths.projection import project_many
 from tflsim.simulation import InitialCondition
 
@@ -53,21 +53,6 @@ class BatchResult:
     def vehicle_steps_per_s(self) -> float:
         """Vehicle control steps per wall-clock second."""
         return self.errors.size / self.wall_time if self.wall_time > 0 else math.nan
-
-
-def _distance_jets(tangent: np.ndarray, kappa: np.ndarray, dkappa: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """:func:`paths.implicit.distance_jet` for N points at once: (N, 10)."""
-    tx, ty = tangent[:, 0], tangent[:, 1]
-    nx, ny = -ty, tx
-    c = 1.0 - kappa * d
-    q = kappa / c
-    a = dkappa / c**3
-    b = kappa * kappa / (c * c)
-    gq = (a * tx + b * nx, a * ty + b * ny)
-    w = q * kappa / c
-    t, n = (tx, ty), (nx, ny)
-    third = [-gq[k] * t[i] * t[j] - w * (n[i] * t[j] + t[i] * n[j]) * t[k] for i, j, k in THIRD_INDEX]
-    return np.stack([d, nx, ny, -q * tx * tx, -q * tx * ty, -q * ty * ty, *third], axis=1)
 
 
 class BatchTFL:
@@ -97,7 +82,14 @@ class BatchTFL:
     def terms(self, x: np.ndarray, u_path: np.ndarray, seg: np.ndarray, distance: np.ndarray):
         """(xi (r, N), L_f^r alpha (N,), L_g L_f^(r-1) alpha (N,), curvature at the feet (N,))."""
         geometry = frenet(self.path._derivs(u_path, seg, 4))
-        jets = _distance_jets(geometry["T"], geometry["kappa"], geometry["dkappa"], distance)
+        tangent = geometry["T"]
+        # distance_jet's arithmetic works element-wise on arrays: the same formula, N points at once.
+        jets = np.stack(
+            np.broadcast_arrays(
+                *distance_jet((tangent[:, 0], tangent[:, 1]), geometry["kappa"], geometry["dkappa"], distance)
+            ),
+            axis=1,
+        )
         xi, drift, gain = self._fn(list(x.T), self._params, list(jets[:, : self._jet_length].T))
         count = len(x)
         xi = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in xi])

@@ -110,18 +110,6 @@ def unicycle_circle(*, reduced: bool = False) -> Reproduction:
     )
 
 
-def _vehicle_on_tracks(name: str, tracks: list[tuple[str, str]], *, duration: float, offset: float):
-    vehicle = get_vehicle(name)
-    runs = []
-    for spec, implicit in tracks:
-        path = get_path(spec)
-        # 20 m in: a graph spline's alpha is defined over its y1 range only, and 1 m off its first
-        # point can be outside it.
-        r = _run(vehicle, path, duration=duration, initial=InitialCondition(s=20.0, offset=offset), implicit=implicit)
-        runs.append((f"{spec} ({implicit} alpha)", vehicle, path, r))
-    return vehicle, runs
-
-
 def _track_figure(title: str, runs):
     def draw(figure: Figure) -> None:
         axes = figure.subplots(1, len(runs) + 1)
@@ -154,7 +142,13 @@ def _vehicle_on_its_tracks(
 ) -> Reproduction:
     """A relative-degree claim from the derived law and a convergence claim from MuJoCo runs from
     1 m off each track (the car's and the hovercraft's figures)."""
-    vehicle, runs = _vehicle_on_tracks(vehicle_name, tracks, duration=duration, offset=1.0)
+    vehicle, runs = get_vehicle(vehicle_name), []
+    for spec, implicit in tracks:
+        path = get_path(spec)
+        # 20 m in: a graph spline's alpha is defined over its y1 range only, and 1 m off its first
+        # point can be outside it.
+        r = _run(vehicle, path, duration=duration, initial=InitialCondition(s=20.0, offset=1.0), implicit=implicit)
+        runs.append((f"{spec} ({implicit} alpha)", vehicle, path, r))
     law = derive(vehicle.symbolic())
     settled = [float(np.abs(r.errors[r.times > 10.0]).max()) for *_, r in runs]
     claims = [
@@ -366,6 +360,3 @@ def trailer_sinusoid(*, reduced: bool = False) -> Reproduction:
         "approximate_settled_m": settled,
     }
     return Reproduction("trailer", "Figs. 4.12-4.16 and Remark 4.4.2 (1-trailer)", claims, numbers, draw, runs)
-
-
-__all__ = ["car_indy", "hovercraft_ontario", "trailer_sinusoid", "unicycle_circle"]

@@ -85,6 +85,11 @@ class Plant:
             u = float(self.data.ctrl[self.physics.input_actuator])
             self.physics.set_state(self.data, self.x, u0=u)
 
+    @property
+    def speed_factor(self) -> float:
+        """The speed held now over nominal."""
+        return self._speed_factor
+
     def set_speed_factor(self, factor: float) -> None:
         """Hold the speed at ``factor`` x nominal (the drive servos' target, or the twin's parameter)."""
         if factor == self._speed_factor:
@@ -232,7 +237,7 @@ class Rollout:
         self.slip, warned = self.plant.step(applied)
         self.step_count += 1
         x = self.plant.x
-        limit = self.max_slip_ratio * self.speed * self.plant._speed_factor
+        limit = self.max_slip_ratio * self.speed * self.plant.speed_factor
         if not np.all(np.isfinite(x)) or warned or (self.plant.backend == "mujoco" and self.slip > max(limit, 1e-9)):
             why = (
                 " (MuJoCo warning)"
