@@ -116,8 +116,10 @@ def main() -> None:
         f"Car (v = 50, l = 15) on `{args.path}` with TFL (gains 6, 7, 8), from 1 m off the path, "
         f"control every {PERIOD * 1e3:g} ms in both backends; {runs[0][1].mujoco.times[-1]:.1f} s simulated.\n"
     )
-    print("| MuJoCo time step (s) | max slip (m/s) | max abs(e_mj - e_ode) (m) | diff / slip (s) "
-          "| d e_rms (m) | d u_rms (rad/s) | wall (s, both runs) |")
+    print(
+        "| MuJoCo time step (s) | max slip (m/s) | max abs(e_mj - e_ode) (m) | diff / slip (s) "
+        "| d e_rms (m) | d u_rms (rad/s) | wall (s, both runs) |"
+    )
     print("|---|---|---|---|---|---|---|")
     for dt, c, wall in runs:
         worst = np.abs(c.error_difference).max()

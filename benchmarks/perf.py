@@ -5,7 +5,7 @@ Prints the Markdown section recorded in BENCHMARKS.md:
     python benchmarks/perf.py > /tmp/perf.md
 
 1. One vehicle, control at every physics step, recording on, against the raw mj_step loop.
-2. Many vehicles (tflsim.batch) against raw mujoco.rollout of the same model, N = 10 .. 1000.
+2. Many vehicles (tflsim.fleet, 2 threads) against raw stepping of the same fleet models, N = 10 .. 10,000.
 3. The gymnasium env step against gymnasium's InvertedPendulum-v5 step, and the batched vector env.
 4. Per-step cost against the number of path waypoints (40 and 100,000).
 5. `tflsim bench --quick` on 1 and 2 worker processes.
@@ -18,72 +18,97 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 
 import gymnasium as gym
 import mujoco
+import numba
 import numpy as np
 from common import machine
-from mujoco import rollout
 
 import tflsim  # noqa: F401  (registers the envs)
 from controllers import make_controller
 from models import PhysicsOptions, VehiclePhysics, get_vehicle
+from models.fleet import Fleet
 from paths import get_path, spline_through
-from tflsim.batch import simulate_batch
+from tflsim.fleet import simulate_fleet
+from tflsim.mujoco_c import mj_step_external
 from tflsim.recording import write_recording
 from tflsim.simulation import InitialCondition, SimulationOptions, simulate
 
 
-def raw_step_us(physics: VehiclePhysics, steps: int = 20000) -> float:
+@numba.njit(nogil=True)
+def _raw_steps(model: int, data: int, steps: int) -> None:
+    for _ in range(steps):
+        mj_step_external(model, data)
+
+
+def raw_step_us(physics: VehiclePhysics, steps: int = 20000) -> tuple[float, float]:
+    """(Python loop, compiled loop) microseconds per raw mj_step of the vehicle's own model."""
     data = physics.make_data(np.array([0.0, 0.0, 0.0, 0.0]))
     start = time.perf_counter()
     for _ in range(steps):
         mujoco.mj_step(physics.model, data)
-    return (time.perf_counter() - start) / steps * 1e6
+    python = (time.perf_counter() - start) / steps * 1e6
+    _raw_steps(physics.model._address, data._address, 10)
+    start = time.perf_counter()
+    _raw_steps(physics.model._address, data._address, steps)
+    return python, (time.perf_counter() - start) / steps * 1e6
 
 
 def one_vehicle() -> list[str]:
     car, track = get_vehicle("car"), get_path("indy")
     physics = VehiclePhysics.build(car)
-    raw = raw_step_us(physics)
+    raw, raw_c = raw_step_us(physics)
     dt = PhysicsOptions().timestep
-    start = time.perf_counter()
-    result = simulate(
-        car, track, make_controller("tfl", car, track), options=SimulationOptions(duration=5.0, control_period=dt)
-    )
-    with tempfile.TemporaryDirectory() as folder:
-        write_recording(result, track, f"{folder}/r.rrd", vehicle=car, properties={})
-    loop = (time.perf_counter() - start) / len(result.times) * 1e6
-    return [
-        "| car on indy, TFL at every 0.5 ms physics step, recording on | "
-        f"{loop:.1f} us/step | raw mj_step {raw:.2f} us | {loop / raw:.1f}x (goal 2x) |"
-    ]
-
-
-def many_vehicles() -> list[str]:
-    car, track = get_vehicle("car"), get_path("indy")
-    physics = VehiclePhysics.build(car)
-    model = physics.model
     rows = []
-    for count in (10, 100, 1000):
-        starts = [InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)]
-        batch = simulate_batch(car, track, starts, duration=0.5, control_period=5e-4)
-        data = mujoco.MjData(model)
-        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        state = np.zeros((count, mujoco.mj_stateSize(model, spec)))
-        physics.set_state(data, np.zeros(4))
-        mujoco.mj_getState(model, data, state[0], spec)
-        state[:] = state[0]
-        nstep = 200
-        control = np.zeros((count, nstep, model.nu))
-        runner = rollout.Rollout(nthread=1)
+    for compiled in (True, False):
+        options = SimulationOptions(duration=5.0 if compiled else 2.0, control_period=dt, compiled=compiled)
+        simulate(car, track, make_controller("tfl", car, track), options=replace(options, duration=0.01))  # warm
         start = time.perf_counter()
-        runner.rollout([model] * count, [data], state, control, nstep=nstep, skip_checks=True)
-        raw = count * nstep / (time.perf_counter() - start)
-        rate = batch.vehicle_steps_per_s
+        result = simulate(car, track, make_controller("tfl", car, track), options=options)
+        with tempfile.TemporaryDirectory() as folder:
+            write_recording(result, track, f"{folder}/r.rrd", vehicle=car, properties={})
+        loop = (time.perf_counter() - start) / len(result.times) * 1e6
+        what = "compiled loop (the default for TFL)" if compiled else "Python loop (compiled=False)"
         rows.append(
-            f"| batch of {count} cars, TFL every physics step | {rate / 1e6:.3f} M vehicle-steps/s | raw rollout "
-            f"{raw / 1e6:.3f} M/s | {rate / raw:.2f} of raw (goal >= 0.5, and >= 2 M/s) |"
+            f"| car on indy, TFL at every 0.5 ms physics step, recording on, {what} | {loop:.2f} us/step | "
+            f"raw mj_step {raw:.2f} us (Python loop), {raw_c:.2f} us (C loop) | {loop / raw:.2f}x (goal 2x) |"
+        )
+    return rows
+
+
+def _raw_fleet_rate(car, count: int, steps: int, threads: int) -> float:
+    """Vehicle-steps/s of the fleet models alone (servo targets held), in ``threads`` shards."""
+    shards = []
+    for part in np.array_split(np.arange(count), threads):
+        fleet = Fleet.build(car, len(part), options=PhysicsOptions(actuation="joint"))
+        data = mujoco.MjData(fleet.model)
+        data.ctrl[fleet.servo[:, 0]] = car.v
+        _raw_steps(fleet.model._address, data._address, 2)
+        shards.append((fleet.model, data))
+    start = time.perf_counter()
+    with ThreadPoolExecutor(threads) as pool:
+        list(pool.map(lambda md: _raw_steps(md[0]._address, md[1]._address, steps), shards))
+    return count * steps / (time.perf_counter() - start)
+
+
+def many_vehicles(threads: int = 2) -> list[str]:
+    car, track = get_vehicle("car"), get_path("indy")
+    rows = []
+    for count in (10, 100, 1000, 10_000):
+        starts = [InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)]
+        duration = min(1.0, max(0.05, 200.0 / count))
+        fleet = simulate_fleet(car, track, starts, duration=duration, threads=threads, record_every=100)
+        raw = _raw_fleet_rate(car, count, round(duration / 5e-4), threads)
+        rate = fleet.vehicle_steps_per_s
+        failed = fleet.status.count("failed")
+        rows.append(
+            f"| fleet of {count} cars, TFL + projection + metrics every physics step, {threads} threads"
+            f"{f', {failed} failed' if failed else ''} | {rate / 1e6:.2f} M vehicle-steps/s "
+            f"({1e9 / rate * threads:.0f} ns per vehicle-step per thread) | raw fleet stepping {raw / 1e6:.2f} M/s | "
+            f"{rate / raw:.2f} of raw (goal >= 0.5, and >= 2 M/s) |"
         )
     return rows
 
@@ -187,7 +212,7 @@ def start_up() -> list[str]:
 
 def main() -> None:
     print("## Speed against the speed issue's goals\n")
-    print(f"Machine: {machine()}; one thread.\n")
+    print(f"Machine: {machine()}; one thread unless a row says otherwise.\n")
     print("| what | measured | reference (same run) | ratio |")
     print("|---|---|---|---|")
     for rows in (one_vehicle(), many_vehicles(), env_step(), path_length(), bench_workers(), memory(), start_up()):

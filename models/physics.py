@@ -29,12 +29,18 @@ class PhysicsOptions:
       timestep: physics time step, s (semi-implicit Euler, ``implicitfast``).
       servo_rate: bandwidth of each constraint servo, 1/s. Larger means less
         slip; the ``implicitfast`` integrator keeps any value stable.
+      actuation: ``"site"``: the vehicle's own MJCF model, body-frame servos on sites;
+        ``"joint"``: the :mod:`models.fleet` model, one servo per joint with targets from
+        the twin (linear cost with many vehicles in one model; what the fleet runs).
     """
 
     timestep: float = 5e-4
     servo_rate: float = 1e6
+    actuation: str = "site"
 
     def __post_init__(self) -> None:
+        if self.actuation not in ("site", "joint"):
+            raise ValueError(f"physics option 'actuation' must be 'site' or 'joint', got {self.actuation!r}")
         for name in ("timestep", "servo_rate"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):

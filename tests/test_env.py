@@ -77,7 +77,8 @@ def test_tfl_through_the_env_equals_tflsim_run():
         base.path,
         make_controller("tfl", base.vehicle, base.path),
         initial=InitialCondition(s=20.0, offset=1.0, heading_offset=0.05),
-        options=SimulationOptions(duration=4.0, control_period=1e-3),
+        # The env steps the Python loop; the compiled one agrees to 1e-9 (test_compiled_loop.py).
+        options=SimulationOptions(duration=4.0, control_period=1e-3, compiled=False),
     )
     assert np.array_equal(through_env.errors, direct.errors) and np.array_equal(through_env.states, direct.states)
     a, b = metrics(through_env), metrics(direct)

@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable, Iterator, Sequence
 
 from controllers.registry import UnknownControllerError, controller_defaults
-from models import VEHICLES, ParameterError, build_mjspec, get_vehicle
+from models import VEHICLES, ParameterError, PhysicsOptions, build_mjspec, get_vehicle
 from paths import NAMED, PathError, get_path
 from paths.registry import parse_options
 from tflsim import __version__
@@ -91,7 +91,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         _check_writable(args.out)  # before the run, not after it
     initial = InitialCondition(s=args.start, offset=args.offset, heading_offset=args.heading_offset, state=state)
     run_options = SimulationOptions(
-        backend=args.backend, duration=args.duration, laps=args.laps, control_period=args.control_period
+        backend=args.backend,
+        duration=args.duration,
+        laps=args.laps,
+        control_period=args.control_period,
+        physics=PhysicsOptions(actuation=args.actuation),
+        compiled={"auto": None, "compiled": True, "python": False}[args.loop],
     )
     with _progress_bar(enabled=not args.json and sys.stderr.isatty(), label=f"{vehicle.name} on {path.name}") as bar:
         result = simulate(vehicle, path, controller, initial=initial, options=run_options, on_progress=bar)
@@ -503,6 +508,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--laps", type=positive, default=1.0, help="laps of a closed path (default 1)")
     run.add_argument("--backend", default="mujoco", choices=["mujoco", "ode"])
     run.add_argument("--control-period", type=positive, default=1e-3, help="s between control updates (default 1 ms)")
+    run.add_argument(
+        "--actuation",
+        default="site",
+        choices=["site", "joint"],
+        help="MuJoCo model: the vehicle's own (body-frame servos on sites) or the fleet's joint servos",
+    )
+    run.add_argument(
+        "--loop",
+        default="auto",
+        choices=["auto", "compiled", "python"],
+        help="TFL runs in a compiled loop (same rows, ~25x faster); auto: for runs of 5000+ steps",
+    )
     run.add_argument("--out", default="tflsim-run.rrd", help="Rerun recording to write ('' for none)")
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.set_defaults(func=_cmd_run)

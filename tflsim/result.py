@@ -107,6 +107,13 @@ class RowLog:
         row[10 + self.n : 10 + self.n + width] = xi[:width]
         self._used += 1
 
+    @classmethod
+    def from_table(cls, n: int, table: np.ndarray) -> RowLog:
+        """A log holding the rows ``table`` (k, 10 + n + r), already in these columns."""
+        log = cls(n)
+        log._chunks, log._used, log._width = [np.asarray(table, dtype=float)], len(table), table.shape[1] - 10 - n
+        return log
+
     def table(self) -> np.ndarray:
         """All rows, (k, 10 + n + r)."""
         if not self._chunks:

@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from models import PhysicsOptions, Vehicle, VehiclePhysics
+from models.fleet import Fleet
 from paths import Path
 from paths.projection import Projection
 from tflsim.ideal import rk4_step
@@ -55,7 +56,12 @@ class Plant:
         self._speed_name = speed_parameter(vehicle)
         self._speed_factor = 1.0
         self._twin = vehicle  # the ode backend's model at the current speed
-        if backend == "mujoco":
+        self.fleet = None
+        if backend == "mujoco" and physics.actuation == "joint":
+            self.fleet = Fleet.build(vehicle, 1, options=physics)
+            self.substeps = max(1, round(period / physics.timestep))
+            self._u = 0.0
+        elif backend == "mujoco":
             self.physics = VehiclePhysics.build(vehicle, options=physics)
             self.substeps = max(1, round(period / physics.timestep))
             model = self.physics.model
@@ -74,14 +80,21 @@ class Plant:
         """Put the plant at state ``x`` (n,), at nominal speed."""
         self.set_speed_factor(1.0)
         self.x = np.array(x, dtype=float)
-        if self.backend == "mujoco":
+        if self.fleet is not None:
+            self.data = mujoco.MjData(self.fleet.model)
+            self._u = 0.0
+            self._place()
+            self._warnings = self.data.warning.number
+        elif self.backend == "mujoco":
             self.data = self.physics.make_data(self.x)
             self._warnings = self.data.warning.number  # a live view; iterating data.warning costs ~60 us
 
     def set_state(self, x: np.ndarray) -> None:
         """Move the plant to ``x`` (a sudden push), keeping the model's velocities consistent."""
         self.x = np.array(x, dtype=float)
-        if self.backend == "mujoco":
+        if self.fleet is not None:
+            self._place()
+        elif self.backend == "mujoco":
             u = float(self.data.ctrl[self.physics.input_actuator])
             self.physics.set_state(self.data, self.x, u0=u)
 
@@ -95,7 +108,7 @@ class Plant:
         if factor == self._speed_factor:
             return
         self._speed_factor = factor
-        if self.backend == "mujoco":
+        if self.backend == "mujoco" and self.fleet is None:
             self.physics.model.actuator_biasprm[self._drive, 0] = self._drive_bias * factor
             self._targets[self._drive_servos] = self.physics.servo_targets[self._drive_servos] * factor
         else:
@@ -105,6 +118,8 @@ class Plant:
 
     def step(self, u: float) -> tuple[float, bool]:
         """Advance one control period with ``u`` held; returns (largest servo slip m/s, MuJoCo warned)."""
+        if self.fleet is not None:
+            return self._step_joint_servos(u)
         if self.backend == "mujoco":
             data, model = self.data, self.physics.model
             data.ctrl[self.physics.input_actuator] = u
@@ -118,6 +133,26 @@ class Plant:
             for _ in range(self.substeps):
                 self.x = rk4_step(self._twin, self.x, u, dt)
         return 0.0, False
+
+    def _place(self) -> None:
+        """Put the fleet model at ``self.x``, moving as the twin does under the input held now."""
+        mujoco.mj_resetData(self.fleet.model, self.data)
+        xdot = self._twin.xdot(self.x, self._u)
+        self.fleet.set_states(self.data, self.x[None], xdot[None], np.array([0]))
+        mujoco.mj_forward(self.fleet.model, self.data)
+
+    def _step_joint_servos(self, u: float) -> tuple[float, bool]:
+        """:meth:`step` on the fleet model: the servo targets from the twin before each physics step."""
+        fleet, data = self.fleet, self.data
+        self._u = u
+        for _ in range(self.substeps):
+            x = fleet.states(data)
+            targets = fleet.targets(x, self._twin.xdot(x[0], u)[None])[0]
+            data.ctrl[fleet.servo[0]] = targets
+            mujoco.mj_step(fleet.model, data)
+        self.x = fleet.states(data)[0]
+        slip = float(np.max(np.abs(data.qvel[fleet.dof_adr[0]] - targets)))
+        return slip, bool(self._warnings.any())
 
 
 class Rollout:

@@ -23,6 +23,7 @@ from paths import Path
 from tflsim.result import Result, build_result
 from tflsim.rollout import Rollout
 from tflsim.scenarios import get_scenario
+from tflsim.simulation_compiled import compiled_loop_applies
 
 __all__ = ["InitialCondition", "Result", "SimulationOptions", "simulate"]
 
@@ -68,6 +69,11 @@ class InitialCondition:
         return x
 
 
+#: Control steps from which ``SimulationOptions(compiled=None)`` takes the compiled loop: about
+#: where its loading time (0.5 s) equals the Python loop's (60-100 us per step).
+AUTO_COMPILED_STEPS = 5000
+
+
 @dataclass(frozen=True)
 class SimulationOptions:
     """How to run.
@@ -83,6 +89,10 @@ class SimulationOptions:
         speed ends the run as diverged (mujoco): the constraints no longer hold.
       scenario: disturbances, a spec of :func:`tflsim.scenarios.get_scenario` (``"none"``).
       seed: seeds the disturbances' random draws.
+      compiled: run TFL (distance function, no scenario, mujoco) in the compiled loop of
+        :mod:`tflsim.compiled_loop`, which gives the Python loop's rows (to 1e-9) many times
+        faster; ``None``: where it applies and the run has ``AUTO_COMPILED_STEPS`` control steps
+        or more (loading it takes about 0.5 s); ``False``: always the Python loop.
     """
 
     backend: str = "mujoco"
@@ -94,6 +104,7 @@ class SimulationOptions:
     max_slip_ratio: float = 0.1
     scenario: str = "none"
     seed: int | None = 0
+    compiled: bool | None = None
 
 
 def simulate(
@@ -116,6 +127,34 @@ def simulate(
       tflsim.scenarios.ScenarioError: a bad scenario spec.
     """
     period = options.control_period or options.physics.timestep
+    if options.compiled is not False and compiled_loop_applies(
+        vehicle, path, controller, backend=options.backend, scenario=options.scenario
+    ):
+        x0 = initial.resolve(vehicle, path)
+        start = path.project(vehicle.output(x0))
+        duration = options.duration
+        if duration is None:
+            speed = math.hypot(*vehicle.fgh(x0)[0][:2])
+            duration = (options.laps if path.closed else 1.0) * path.length / speed * 1.5
+        k_end = end_step(duration, period)
+        if options.compiled or k_end >= AUTO_COMPILED_STEPS:
+            from tflsim.simulation_compiled import simulate_compiled  # imports numba: only when used
+
+            return simulate_compiled(
+                vehicle,
+                path,
+                controller,
+                x0,
+                duration=duration,
+                k_end=k_end,
+                period=period,
+                physics=options.physics,
+                laps=options.laps if options.duration is None else 0.0,
+                target=options.laps * path.length if path.closed else path.length - start.s,
+                started_on_path=initial.on_path,
+                max_slip_ratio=options.max_slip_ratio,
+                on_progress=on_progress,
+            )
     rollout = Rollout(
         vehicle,
         path,
@@ -177,3 +216,13 @@ def simulate(
         reason=reason,
         wall_time=wall,
     )
+
+
+def end_step(duration: float, period: float) -> int:
+    """The first step ``k`` with ``k * period >= duration - 1e-9``, where :func:`simulate` stops."""
+    k = max(0, math.ceil((duration - 1e-9) / period))
+    while k > 0 and (k - 1) * period >= duration - 1e-9:
+        k -= 1
+    while k * period < duration - 1e-9:
+        k += 1
+    return k

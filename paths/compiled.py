@@ -1,0 +1,227 @@
+"""A path's geometry and warm-started projection as compiled (numba) code.
+
+:func:`path_data` packs a path into arrays; the ``@njit`` functions here repeat, operation
+for operation, the scalar fast paths of :mod:`paths.projection` and :meth:`Path.jet`
+(Newton from the previous foot point, the Frenet data at the foot, the arc length), so a
+compiled closed loop gets the very numbers the Python loop gets. The cold search (a
+KD-tree) stays in Python: a compiled loop hands the rare query whose warm start fails
+back to :func:`paths.projection.cold_project`.
+
+Supported: piecewise polynomials (every spline, graph spline and line), circles and the
+sinusoid; :func:`path_data` names the fix for any other kind.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from paths.analytic import Circle, Sine
+from paths.path import Path
+from paths.polynomial import PolynomialPath
+from paths.projection import STEP_TOLERANCE_M
+
+POLYNOMIAL, CIRCLE, SINE = 0, 1, 2
+
+
+class PathData(NamedTuple):
+    """A path as arrays for compiled code.
+
+    Attributes:
+      kind: ``POLYNOMIAL``, ``CIRCLE`` or ``SINE``.
+      params: circle (cx, cy, R, direction, start_angle); sine (amplitude, w); else empty.
+      breaks: (segments + 1,) segment ends in ``u``.
+      coefficients: (segments, degree + 1, 2) power-basis pieces, highest first (polynomials).
+      table_u, table_s: (k + 1,) the arc-length table's parameters and arc lengths (m).
+      cheb: (k, m) Chebyshev series of s on each table interval.
+      closed: 1 for a loop. period: of ``u``. length: m. tube_radius: m.
+    """
+
+    kind: int
+    params: np.ndarray
+    breaks: np.ndarray
+    coefficients: np.ndarray
+    table_u: np.ndarray
+    table_s: np.ndarray
+    cheb: np.ndarray
+    closed: int
+    period: float
+    length: float
+    tube_radius: float
+
+
+def path_data(path: Path) -> PathData:
+    """Pack ``path`` for compiled code.
+
+    Raises:
+      TypeError: a path kind with no compiled geometry (use the Python loop for it).
+    """
+    params, coefficients = np.zeros(0), np.zeros((1, 1, 2))
+    if isinstance(path, PolynomialPath):
+        kind, coefficients = POLYNOMIAL, np.ascontiguousarray(path.coefficients)
+    elif isinstance(path, Circle):
+        kind = CIRCLE
+        params = np.array([path.center[0], path.center[1], path.radius, path.direction, path.start_angle])
+    elif isinstance(path, Sine):
+        kind, params = SINE, np.array([path.amplitude, path.w])
+    else:
+        raise TypeError(
+            f"path {path.name!r} ({type(path).__name__}) has no compiled geometry; "
+            "run it with tflsim.simulation.simulate, or fit it as a spline (paths.fitting)"
+        )
+    return PathData(
+        kind,
+        params,
+        np.ascontiguousarray(path.breaks, dtype=float),
+        coefficients,
+        np.ascontiguousarray(path._table_u),
+        np.ascontiguousarray(path._table_s),
+        np.ascontiguousarray(path._cheb),
+        int(path.closed),
+        float(path.period),
+        float(path.length),
+        float(path.tube_radius),
+    )
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def eval2(p, u, seg):
+    """(x, y, x', y', x'', y'') at ``u`` in ``seg``: the paths' ``_eval2``."""
+    if p.kind == POLYNOMIAL:
+        c = p.coefficients[seg]
+        t = u - p.breaks[seg]
+        px, py = c[0, 0], c[0, 1]
+        dx = dy = ddx = ddy = 0.0
+        for j in range(1, c.shape[0]):
+            ddx = ddx * t + dx
+            ddy = ddy * t + dy
+            dx = dx * t + px
+            dy = dy * t + py
+            px = px * t + c[j, 0]
+            py = py * t + c[j, 1]
+        return px, py, dx, dy, 2.0 * ddx, 2.0 * ddy
+    if p.kind == CIRCLE:
+        r = p.params[2]
+        w = p.params[3] / r
+        angle = p.params[4] + w * u
+        c, s = math.cos(angle), math.sin(angle)
+        return p.params[0] + r * c, p.params[1] + r * s, -r * w * s, r * w * c, -r * w * w * c, -r * w * w * s
+    a, w = p.params[0], p.params[1]
+    c, s = math.cos(u / w), math.sin(u / w)
+    return u, a * c, 1.0, -a / w * s, 0.0, -a / (w * w) * c
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def eval3(p, u, seg):
+    """(x', y', x'', y'', x''', y''') at ``u`` in ``seg``: the derivatives of the paths' ``_eval3``."""
+    if p.kind == POLYNOMIAL:
+        c = p.coefficients[seg]
+        t = u - p.breaks[seg]
+        px = py = dx = dy = ddx = ddy = dddx = dddy = 0.0
+        for j in range(c.shape[0]):
+            dddx, dddy = dddx * t + ddx, dddy * t + ddy
+            ddx, ddy = ddx * t + dx, ddy * t + dy
+            dx, dy = dx * t + px, dy * t + py
+            px, py = px * t + c[j, 0], py * t + c[j, 1]
+        return dx, dy, 2.0 * ddx, 2.0 * ddy, 6.0 * dddx, 6.0 * dddy
+    _, _, dx, dy, ddx, ddy = eval2(p, u, seg)
+    if p.kind == CIRCLE:
+        w2 = (p.params[3] / p.params[2]) ** 2
+        return dx, dy, ddx, ddy, -w2 * dx, -w2 * dy
+    a, w = p.params[0], p.params[1]
+    return dx, dy, ddx, ddy, 0.0, a / w**3 * math.sin(u / w)
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def newton(p, y1, y2, u, seg):
+    """:func:`paths.projection.newton`: (u, segment, signed distance, at_end, converged)."""
+    breaks = p.breaks
+    last = len(breaks) - 2
+    at_end = False
+    converged = False
+    x = yy = dx = dy = 0.0
+    for _ in range(50):
+        x, yy, dx, dy, ddx, ddy = eval2(p, u, seg)
+        ex, ey = x - y1, yy - y2
+        g = ex * dx + ey * dy
+        speed2 = dx * dx + dy * dy
+        gp = speed2 + ex * ddx + ey * ddy
+        step = -g / gp if gp > 1e-12 * speed2 else -g / speed2
+        if abs(step) * math.sqrt(speed2) < STEP_TOLERANCE_M:
+            converged = True
+            break
+        if at_end and (step < 0.0) == (u <= breaks[0]):
+            converged = True
+            break
+        width = breaks[seg + 1] - breaks[seg]
+        if abs(step) > width:
+            step = math.copysign(width, step)
+        u += step
+        at_end = False
+        while u < breaks[seg]:
+            if seg > 0:
+                seg -= 1
+            elif p.closed:
+                seg, u = last, u + p.period
+            else:
+                u, at_end = breaks[0], True
+        while u > breaks[seg + 1]:
+            if seg < last:
+                seg += 1
+            elif p.closed:
+                seg, u = 0, u - p.period
+            else:
+                u, at_end = breaks[-1], True
+    ex, ey = y1 - x, y2 - yy
+    if at_end:
+        at_end = abs(ex * dx + ey * dy) > STEP_TOLERANCE_M * math.sqrt(dx * dx + dy * dy)
+    side = ey * dx - ex * dy
+    distance = math.copysign(math.hypot(ex, ey), side if side else 1.0) if at_end else side / math.hypot(dx, dy)
+    return u, seg, distance, at_end, converged
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def s_at(p, u):
+    """:meth:`Path.s_at`: arc length (m) at ``u``, in [0, length) on a closed path."""
+    table = p.table_u
+    j = np.searchsorted(table, u, side="right") - 1
+    j = min(max(j, 0), len(table) - 2)
+    z = 2.0 * (u - table[j]) / (table[j + 1] - table[j]) - 1.0
+    c = p.cheb[j]
+    b1 = b2 = 0.0
+    for k in range(len(c) - 1, 0, -1):
+        b1, b2 = 2.0 * z * b1 - b2 + c[k], b1
+    s = p.table_s[j] + z * b1 - b2 + c[0]
+    return s - p.length if p.closed and s >= p.length else s
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def distance_jet(p, u, seg, d, jet):
+    """:meth:`Path.jet` (signed distance) at a foot ``(u, seg)`` at distance ``d``: fills ``jet`` (10,)
+    and returns the curvature there (1/m)."""
+    dx, dy, ddx, ddy, dddx, dddy = eval3(p, u, seg)
+    speed2 = dx * dx + dy * dy
+    speed = math.sqrt(speed2)
+    c2 = dx * ddy - dy * ddx
+    kappa = c2 / (speed2 * speed)
+    # Products for the powers: numba's pow costs ten times a multiply (results agree to 1e-16).
+    dkappa = ((dx * dddy - dy * dddx) * speed2 - 3.0 * c2 * (dx * ddx + dy * ddy)) / (speed2 * speed2 * speed2)
+    tx, ty = dx / speed, dy / speed
+    nx, ny = -ty, tx
+    c = 1.0 - kappa * d
+    q = kappa / c
+    a = dkappa / (c * c * c)
+    b = kappa * kappa / (c * c)
+    gq0, gq1 = a * tx + b * nx, a * ty + b * ny
+    w = q * kappa / c
+    jet[0], jet[1], jet[2] = d, nx, ny
+    jet[3], jet[4], jet[5] = -q * tx * tx, -q * tx * ty, -q * ty * ty
+    # THIRD_INDEX = (0,0,0), (0,0,1), (0,1,1), (1,1,1) of paths.implicit
+    jet[6] = -gq0 * tx * tx - w * (nx * tx + tx * nx) * tx
+    jet[7] = -gq1 * tx * tx - w * (nx * tx + tx * nx) * ty
+    jet[8] = -gq1 * tx * ty - w * (nx * ty + tx * ny) * ty
+    jet[9] = -gq1 * ty * ty - w * (ny * ty + ty * ny) * ty
+    return kappa

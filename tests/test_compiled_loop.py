@@ -1,0 +1,197 @@
+"""The compiled closed loop (tflsim.compiled_loop) against the Python loop it repeats, the fleet
+against one-vehicle runs, and the compiled path geometry against the scalar Python one."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from controllers.tfl import TFLController
+from models import PhysicsOptions, get_vehicle
+from paths import get_path
+from paths.compiled import distance_jet, newton, path_data, s_at
+from paths.projection import newton as python_newton
+from tflsim.fleet import simulate_fleet
+from tflsim.result import Result
+from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+
+
+def assert_same_run(a: Result, b: Result, *, atol: float = 1e-9) -> None:
+    """Every column and the outcome equal (floats to ``atol``; NaN where the other is NaN)."""
+    for field in dataclasses.fields(Result):
+        if field.name == "wall_time":
+            continue
+        x, y = getattr(a, field.name), getattr(b, field.name)
+        if isinstance(x, np.ndarray):
+            assert x.shape == y.shape, field.name
+            if x.dtype == bool:
+                assert np.array_equal(x, y), field.name
+            else:
+                np.testing.assert_allclose(x, y, rtol=0, atol=atol, err_msg=field.name)
+        else:
+            assert x == y, field.name
+
+
+CASES = {
+    # vehicle, path, duration (None: the path's end or a lap), start
+    "car-indy-offset": ("car", "indy", 3.0, InitialCondition(offset=1.0)),
+    "car-leaves-tube": ("car", "indy", 4.0, InitialCondition(offset=3.0, heading_offset=1.2)),
+    "unicycle-circle-lap": ("unicycle", get_path("circle", radius=2.0), None, InitialCondition(offset=0.3)),
+    "unicycle-line-end": ("unicycle", get_path("line", length=5.0), None, InitialCondition(offset=0.2)),
+    "trailer-sine": ("trailer", "sine", 4.0, InitialCondition(offset=0.5)),
+    "hovercraft-ontario": ("hovercraft", "ontario", 3.0, InitialCondition(offset=1.0)),
+}
+
+
+@pytest.mark.parametrize("actuation", ["site", "joint"])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_compiled_loop_gives_the_python_loops_rows(case, actuation):
+    name, path, duration, start = CASES[case]
+    vehicle = get_vehicle(name)
+    path = get_path(path) if isinstance(path, str) else path
+    relative_degree = 3 if name == "trailer" else None
+    runs = [
+        simulate(
+            vehicle,
+            path,
+            TFLController(vehicle, path, relative_degree=relative_degree),
+            initial=start,
+            options=SimulationOptions(duration=duration, physics=PhysicsOptions(actuation=actuation), compiled=flag),
+        )
+        for flag in (False, True)
+    ]
+    assert_same_run(*runs)
+    expected = {"car-leaves-tube": "left the path's tube", "unicycle-circle-lap": "completed 1 lap(s)"}
+    expected["unicycle-line-end"] = "reached the end of the path"
+    assert runs[1].reason.startswith(expected.get(case, "duration reached"))
+
+
+def test_site_and_joint_actuation_agree_within_the_servos_lag():
+    car, track = get_vehicle("car"), get_path("indy")
+    runs = {
+        a: simulate(
+            car,
+            track,
+            TFLController(car, track),
+            initial=InitialCondition(offset=1.0),
+            options=SimulationOptions(duration=5.0, physics=PhysicsOptions(actuation=a)),
+        )
+        for a in ("site", "joint")
+    }
+    # Two models of the same constraints, each slipping by under 0.1 % of the speed: they part by < 1 mm.
+    assert np.max(np.abs(runs["site"].errors - runs["joint"].errors)) < 1e-3
+    assert max(r.max_slip.max() for r in runs.values()) < 1e-3 * car.v
+
+
+def test_fleet_rows_are_one_vehicle_runs_and_a_failure_stops_only_its_vehicle():
+    car, track = get_vehicle("car"), get_path("indy")
+    starts = [InitialCondition(s=100.0, offset=1.0), InitialCondition(offset=3.0, heading_offset=1.2)]
+    starts.append(InitialCondition(s=900.0, offset=-0.5))
+    fleet = simulate_fleet(car, track, starts, duration=1.5)
+    assert fleet.status == ["ok", "failed", "ok"]
+    for i, start in enumerate(starts):
+        one = simulate(
+            car,
+            track,
+            TFLController(car, track),
+            initial=start,
+            options=SimulationOptions(duration=1.5, physics=PhysicsOptions(actuation="joint"), compiled=False),
+        )
+        rows = len(one.times)
+        assert fleet.reason[i] == one.reason
+        np.testing.assert_allclose(fleet.states[:rows, i], one.states, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(fleet.errors[:rows, i], one.errors, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(fleet.progress[:rows, i], one.progress, rtol=0, atol=1e-9)
+        assert np.allclose(fleet.e_max_m[i], np.max(np.abs(one.errors)), atol=1e-9)
+        # After it stopped, a vehicle's rows repeat its last one (no input).
+        assert np.all(fleet.errors[rows:, i] == one.errors[-1])
+        assert np.all(np.isnan(fleet.inputs[rows - 1 :, i]))
+
+
+def test_fleet_is_the_same_on_any_number_of_threads_and_rows_can_be_thinned():
+    unicycle, circle = get_vehicle("unicycle"), get_path("circle")
+    starts = [InitialCondition(s=10.0 * i, offset=0.1 * i) for i in range(7)]
+    one = simulate_fleet(unicycle, circle, starts, duration=2.0)
+    two = simulate_fleet(unicycle, circle, starts, duration=2.0, threads=3)
+    thin = simulate_fleet(unicycle, circle, starts, duration=2.0, record_every=7)
+    assert np.array_equal(one.states, two.states) and np.array_equal(one.e_rms_m, two.e_rms_m)
+    assert np.array_equal(thin.errors, one.errors[::7][: len(thin.errors)]) or np.array_equal(
+        thin.errors[:-1], one.errors[::7][: len(thin.errors) - 1]
+    )
+    np.testing.assert_array_equal(thin.e_rms_m, one.e_rms_m)  # metrics see every step
+    assert thin.times[-1] == one.times[-1] == pytest.approx(2.0)
+
+
+def test_fleet_refuses_bad_input_by_name():
+    unicycle, circle = get_vehicle("unicycle"), get_path("circle")
+    with pytest.raises(ValueError, match="outside its tube"):
+        simulate_fleet(unicycle, circle, [InitialCondition(offset=500.0)], duration=1.0)
+    with pytest.raises(ValueError, match="record_every"):
+        simulate_fleet(unicycle, circle, [InitialCondition()], duration=1.0, record_every=0)
+    with pytest.raises(ValueError, match="at least one"):
+        simulate_fleet(unicycle, circle, [], duration=1.0)
+
+
+@pytest.mark.parametrize("name", ["indy", "circle", "sine", "indy-graph"])
+def test_compiled_geometry_is_the_python_geometry(name):
+    path = get_path(name)
+    data = path_data(path)
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        s = rng.uniform(0.0, path.length)
+        u0 = float(path.u_of_s(np.array(s))[0])
+        y = path.position(np.array(s)) + rng.normal(size=2) * 0.2 * min(path.tube_radius, 5.0)
+        start = u0 + rng.normal() * 0.01 * path.period / len(path.breaks)
+        start_seg = int(path._segment_of(np.array(start if not path.closed else start % path.period)))
+        start = float(np.clip(start, path.breaks[0], path.breaks[-1])) if not path.closed else start % path.period
+        expected, converged = python_newton(path, y[0], y[1], start, start_seg)
+        u, seg, d, at_end, ok = newton(data, y[0], y[1], start, start_seg)
+        assert (seg, at_end, ok) == (expected.segment, expected.at_end, converged)
+        assert u == pytest.approx(expected.u, abs=1e-12 * path.period) and d == pytest.approx(
+            expected.distance, abs=1e-12
+        )
+        assert s_at(data, u) == pytest.approx(path.s_at(expected.u, expected.segment), abs=1e-9)
+        jet = np.zeros(10)
+        distance_jet(data, u, seg, d, jet)
+        np.testing.assert_allclose(jet, path.jet(y, projection=expected)[0], rtol=1e-12, atol=1e-14)
+
+
+def test_a_path_without_compiled_geometry_is_refused_with_the_fix():
+    from paths.path import Path
+
+    class Odd(Path):
+        pass
+
+    odd = Odd.__new__(Odd)
+    odd.name = "odd"
+    with pytest.raises(TypeError, match=r"no compiled geometry.*simulate"):
+        path_data(odd)
+
+
+def test_the_generated_loop_is_cached_for_the_next_process(tmp_path):
+    code = (
+        "import numpy as np\n"
+        "from models import PhysicsOptions, get_vehicle\n"
+        "from paths import get_path\n"
+        "from tflsim.compiled_run import CompiledRun, site_plant\n"
+        "v, p = get_vehicle('unicycle'), get_path('circle')\n"
+        "x0 = v.state_on_path(p.position(np.array(0.0)), 0.5 * np.pi, 0.01)\n"
+        "CompiledRun(v, p, x0[None], site_plant(v, x0, PhysicsOptions()), gains=None,"
+        " relative_degree=None, tolerance=1e-9, period=5e-4, substeps=1, k_end=10).compile()\n"
+    )
+    env = {**os.environ, "TFLSIM_CACHE_DIR": str(tmp_path), "NUMBA_DEBUG_CACHE": "1"}
+    first, second = (
+        subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+        for _ in range(2)
+    )
+    generated = list((tmp_path / "loops").glob("tflsim_loop_unicycle_*.py"))
+    assert len(generated) == 1
+    run_cache = f"{generated[0].stem}.run-"
+    assert any("data saved" in line and run_cache in line for line in first.splitlines())
+    assert any("data loaded" in line and run_cache in line for line in second.splitlines())
+    assert not any("data saved" in line and run_cache in line for line in second.splitlines())

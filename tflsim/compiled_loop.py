@@ -1,0 +1,271 @@
+"""The closed loop of TFL compiled: state, projection, law, actuation and ``mj_step`` in one
+numba function that returns to Python only when its row buffer is full, the run is over,
+or a projection needs the cold search.
+
+It repeats :func:`tflsim.simulation.simulate` (with :class:`~tflsim.rollout.Rollout`)
+step for step: the same rows, checks and failure reasons (tests compare the two), for
+TFL with the distance implicit function, no scenario, on the mujoco backend. Two
+actuations: ``SITE`` (one vehicle's own model: ``u`` to its input actuator) and
+``JOINT`` (a :class:`models.fleet.Fleet` of N vehicles: the servo targets from the twin).
+
+The vehicle's law, twin and output are sympy expressions printed as numba functions into
+a generated module (:func:`closed_loop`) together with :func:`run`'s source; numba caches
+its machine code beside that module, in the user's cache folder, so a later process loads
+it instead of compiling again (seconds). Rows use :class:`tflsim.result.RowLog`'s columns.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.util
+import inspect
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from controllers.synthesis import abstract_law
+from models.codegen import scalar_source
+from models.spec import VehicleSpec
+from paths.compiled import distance_jet, newton, s_at
+from tflsim.atomic import write_text_atomic
+
+RUNNING, FINISHED, LEFT_TUBE, BACK_PAST_START, SINGULAR, NOT_FINITE, SLIPPED, WARNED, NEEDS_COLD = range(9)
+JOINT, SITE = 0, 1
+
+# Bound in each generated module (the vehicle's own functions and sizes); placeholders here.
+law = xdot = output = mj_step = None
+R = JET = 0
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def read_state(qpos, qvel, qadr, dadr, S, pos_states, rate_states, rate_joints, x):
+    """The thesis state ``x`` (n,) of one vehicle from MuJoCo's coordinates (its joint table)."""
+    for a in range(len(pos_states)):
+        acc = 0.0
+        for j in range(len(qadr)):
+            acc += S[a, j] * qpos[qadr[j]]
+        x[pos_states[a]] = acc
+    for a in range(len(rate_states)):
+        x[rate_states[a]] = qvel[dadr[rate_joints[a]]]
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def saturate(numerator, gain, limit):
+    """(u, raw, nan) as :meth:`controllers.base.Controller.saturate` for ``numerator / gain``."""
+    if gain != 0.0:
+        raw = numerator / gain
+    elif numerator != 0.0:
+        raw = math.copysign(math.inf, numerator)
+    else:
+        raw = 0.0
+    if math.isnan(raw):
+        return 0.0, raw, True
+    return min(max(raw, -limit), limit), raw, False
+
+
+def run(
+    mode, m, d, qpos, qvel, ctrl, act_vel, warnings, qadr, dadr, ctrl_ids, servo_targets, P, S, pos_states,
+    rate_states, rate_joints, path, params, gains, limit, lower, upper, tolerance, timestep, period, substeps,
+    k0, k_stop, k_end, every, slot0, lap_target, open_target, slip_limit, u_path, dist, progress, s_last, seg,
+    at_end, y, slip_now, status, stop_step, tg, metrics, rows,
+):  # fmt: skip
+    """Steps ``k0 .. k_stop - 1`` (the row of ``k_end`` is the last; no step after it) of every vehicle.
+
+    ``lap_target``: progress (m) that completes a closed path's run (0: none, the duration rules).
+    Per vehicle i the arrays hold its projection (``u_path, seg, dist, at_end``), progress, output
+    point ``y``, last slip, status and the step it stopped at; ``metrics[i]`` accumulates (sum e^2,
+    max |e|, rows, max slip, saturated rows). Row of step k: ``rows[ceil(k / every) - slot0, i]``.
+    Returns the next step to run (before ``k_stop`` when a vehicle needs the cold projection).
+    """
+    count, n = qadr.shape[0], P.shape[1]
+    x = np.empty((count, n))
+    jet, out, xd, uu = np.empty(10), np.empty(R + 2), np.empty(n), np.empty(1)
+    u = np.zeros(count)
+    for k in range(k0, k_stop):
+        slot = (k + every - 1) // every - slot0
+        for i in range(count):
+            read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
+            u[i] = 0.0
+            if status[i] != RUNNING:
+                continue
+            e = dist[i]
+            ui, raw, saturated, singular, ended, lawful = math.nan, math.nan, False, False, False, False
+            if path.closed:
+                finished = lap_target > 0.0 and progress[i] >= lap_target - 1e-9
+            else:
+                finished = progress[i] >= open_target[i] - 1e-9 or (at_end[i] and s_last[i] >= path.length / 2)
+            if finished:
+                status[i], ended = FINISHED, True
+            elif k == k_end:
+                ended = True
+            elif abs(e) >= path.tube_radius:
+                status[i], ended = LEFT_TUBE, True
+            elif at_end[i] and s_last[i] < path.length / 2:
+                status[i], ended = BACK_PAST_START, True
+            else:
+                lawful = True
+                kappa = distance_jet(path, u_path[i], seg[i], e, jet)
+                valid = not at_end[i] and abs(e) < path.tube_radius and abs(kappa * e) < 1.0
+                law(x[i], params, jet[:JET], out)
+                numerator = -out[R]
+                for j in range(R):
+                    numerator -= gains[j] * out[j]
+                singular = (not valid) or abs(out[R + 1]) < tolerance
+                for j in range(n):
+                    singular |= x[i, j] < lower[j] or x[i, j] > upper[j]
+                ui, raw, nan = saturate(numerator, out[R + 1], limit)
+                singular |= nan
+                saturated = nan or ui != raw
+                if singular:
+                    status[i], ui, ended = SINGULAR, math.nan, True
+                else:
+                    u[i] = ui
+            metrics[i, 0] += e * e
+            metrics[i, 1] = max(metrics[i, 1], abs(e))
+            metrics[i, 2] += 1.0
+            if saturated:
+                metrics[i, 4] += 1.0
+            if ended:
+                stop_step[i] = k
+            if k % every == 0 or ended:
+                row = rows[slot, i]
+                row[0], row[1], row[2], row[3] = k * period, ui, e, progress[i]
+                row[4], row[5], row[6], row[7] = (
+                    1.0 if saturated else 0.0,
+                    1.0 if singular else 0.0,
+                    slip_now[i],
+                    s_last[i],
+                )
+                row[8 : 8 + n] = x[i]
+                row[8 + n], row[9 + n] = y[i, 0], y[i, 1]
+                for j in range(R):
+                    row[10 + n + j] = out[j] if lawful else math.nan
+        if k == k_end:
+            return k_end + 1
+        for sub in range(substeps):
+            for i in range(count):
+                if mode == SITE:
+                    ctrl[ctrl_ids[i, 0]] = u[i]
+                    continue
+                if sub > 0:
+                    read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
+                if status[i] == RUNNING:
+                    uu[0] = u[i]
+                    xdot(x[i], params, uu, xd)
+                    for j in range(qadr.shape[1]):
+                        acc = 0.0
+                        for a in range(n):
+                            acc += P[j, a] * xd[a]
+                        tg[i, j] = acc
+                    for a in range(len(rate_states)):
+                        tg[i, rate_joints[a]] = x[i, rate_states[a]] + timestep * xd[rate_states[a]]
+                else:
+                    tg[i, :] = 0.0  # a stopped vehicle comes to rest
+                for j in range(qadr.shape[1]):
+                    ctrl[ctrl_ids[i, j]] = tg[i, j]
+            mj_step(m, d)
+        warned = False
+        for w in range(len(warnings)):
+            warned |= warnings[w] != 0
+        cold = False
+        for i in range(count):
+            if status[i] != RUNNING:
+                continue
+            read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
+            finite = True
+            for j in range(n):
+                finite &= math.isfinite(x[i, j])
+            slip = 0.0
+            if mode == SITE:
+                for j in range(len(servo_targets)):
+                    slip = max(slip, abs(act_vel[ctrl_ids[i, 1 + j]] - servo_targets[j]))
+            else:
+                for j in range(qadr.shape[1]):
+                    slip = max(slip, abs(qvel[dadr[i, j]] - tg[i, j]))
+            slip_now[i] = slip
+            metrics[i, 3] = max(metrics[i, 3], slip)
+            if not finite or warned or slip > max(slip_limit[i], 1e-9):
+                status[i] = WARNED if warned else (NOT_FINITE if not finite else SLIPPED)
+                stop_step[i] = k + 1
+                continue
+            output(x[i], params, y[i])
+            u_new, seg_new, d_new, end_new, converged = newton(path, y[i, 0], y[i, 1], u_path[i], seg[i])
+            if not (converged and not end_new and abs(d_new) < path.tube_radius):
+                status[i], cold = NEEDS_COLD, True
+                continue
+            u_path[i], seg[i], dist[i], at_end[i] = u_new, seg_new, d_new, end_new
+            s = s_at(path, u_new)
+            ds = s - s_last[i]
+            if path.closed:
+                ds = (ds + path.length / 2) % path.length - path.length / 2
+            progress[i] += ds
+            s_last[i] = s
+        if cold:
+            return k + 1
+        running = False
+        for i in range(count):
+            running |= status[i] == RUNNING
+        if not running:
+            return k_end + 1
+    return k_stop
+
+
+def cache_folder() -> Path:
+    """Where generated loops and their machine code live: ``$TFLSIM_CACHE_DIR``, else the user's
+    cache folder (``$XDG_CACHE_HOME/tflsim`` or ``~/.cache/tflsim``), else a temporary folder."""
+    base = os.environ.get("TFLSIM_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "tflsim"
+    )
+    folder = Path(base) / "loops"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError:
+        folder = Path(tempfile.mkdtemp(prefix="tflsim-loops-"))
+    return folder
+
+
+def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
+    """The generated module for ``spec``: its law, twin and output as numba functions, then :func:`run`."""
+    law_info, _ = abstract_law(spec, relative_degree)
+    sym = spec.symbolic()
+    args = (list(sym.x), list(sym.params.values()))
+    jit = '@numba.njit(nogil=True, cache=True, inline="always")\n'
+    parts = [
+        f"# Generated by tflsim.compiled_loop for the {spec.name} (relative degree {law_info.relative_degree}).",
+        "import math\n\nimport numba\nimport numpy as np\n",
+        "from paths.compiled import distance_jet, newton, s_at",
+        "from tflsim.compiled_loop import (BACK_PAST_START, FINISHED, LEFT_TUBE, NEEDS_COLD, NOT_FINITE, RUNNING,",
+        "    SINGULAR, SITE, SLIPPED, WARNED, read_state, saturate)",
+        "from tflsim.mujoco_c import mj_step_external as mj_step\n",
+        f"R = {law_info.relative_degree}\nJET = {len(law_info.args[2])}\n",
+        jit + scalar_source("law", law_info.args, [*law_info.xi, law_info.drift, law_info.gain]),
+        jit + scalar_source("xdot", (*args, [sym.u]), list(sym.f + sym.g * sym.u)),
+        jit + scalar_source("output", args, list(sym.h)),
+        "@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(run),
+    ]
+    return "\n".join(parts)
+
+
+@functools.cache
+def closed_loop(spec: VehicleSpec, relative_degree: int | None = None):
+    """:func:`run` for vehicles of ``spec``, from its generated module (written once, content-addressed)."""
+    source = loop_source(spec, relative_degree)
+    digest = hashlib.sha256((source + numba.__version__).encode()).hexdigest()[:16]
+    name = f"tflsim_loop_{spec.name}_{digest}"
+    file = cache_folder() / f"{name}.py"
+    if not file.exists():
+        write_text_atomic(file, source)
+    module_spec = importlib.util.spec_from_file_location(name, file)
+    module = importlib.util.module_from_spec(module_spec)
+    sys.modules[name] = module
+    module_spec.loader.exec_module(module)
+    return module.run

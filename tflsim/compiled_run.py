@@ -1,0 +1,218 @@
+"""A run of the compiled closed loop (:mod:`tflsim.compiled_loop`): its per-vehicle arrays, the start
+(projection, progress), the calls that advance it and the cold searches it hands back.
+
+Shared by :func:`tflsim.simulation.simulate` (one vehicle, either actuation) and
+:func:`tflsim.fleet.simulate_fleet` (N vehicles in a fleet model).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from controllers.gains import check_hurwitz
+from controllers.tfl import thesis_gains
+from models import PhysicsOptions, Vehicle, VehiclePhysics
+from models.fleet import Fleet
+from models.state_map import StateMap
+from paths import Path
+from paths.compiled import path_data
+from paths.projection import cold_project
+from tflsim import compiled_loop as loop
+
+REASONS = {
+    loop.FINISHED: "reached the end of the path",
+    loop.LEFT_TUBE: "left the path's tube (|e| = {e:.3g} m) at t = {t:.3f} s",
+    loop.BACK_PAST_START: "went back past the start of the open path at t = {t:.3f} s",
+    loop.SINGULAR: "controller singular at t = {t:.3f} s",
+    loop.NOT_FINITE: "simulation diverged at t = {t:.3f} s",
+    loop.SLIPPED: "simulation diverged at t = {t:.3f} s (constraint slip {slip:.3g} m/s)",
+    loop.WARNED: "simulation diverged at t = {t:.3f} s (MuJoCo warning)",
+}
+
+
+@dataclass(frozen=True)
+class Plant:
+    """What the loop steps: a model and its data, and how to read and drive each vehicle in it.
+
+    Attributes:
+      mode: ``loop.SITE`` or ``loop.JOINT``. model, data: MuJoCo's.
+      qadr, dadr: (N, k) qpos and qvel addresses of each vehicle's joints.
+      ctrl_ids: (N, c) SITE: the input actuator, then the servos; JOINT: each joint's servo.
+      servo_targets: (k,) SITE: the servos' targets. state_map: the joint table.
+      rate_joints: (r,) joints (columns of ``qadr``) whose velocity is a state.
+    """
+
+    mode: int
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    qadr: np.ndarray
+    dadr: np.ndarray
+    ctrl_ids: np.ndarray
+    servo_targets: np.ndarray
+    state_map: StateMap
+    rate_joints: np.ndarray
+
+
+def fleet_plant(vehicle: Vehicle, x0: np.ndarray, physics: PhysicsOptions, *, drawing: bool = False) -> Plant:
+    """A fleet model of ``len(x0)`` copies at states ``x0`` (N, n), moving as the twin does with u = 0."""
+    fleet = Fleet.build(vehicle, len(x0), options=physics, drawing=drawing)
+    data = mujoco.MjData(fleet.model)
+    fleet.set_states(data, x0, np.array([vehicle.xdot(x, 0.0) for x in x0]), np.arange(len(x0)))
+    mujoco.mj_forward(fleet.model, data)
+    return Plant(
+        mode=loop.JOINT,
+        model=fleet.model,
+        data=data,
+        qadr=fleet.qpos_adr,
+        dadr=fleet.dof_adr,
+        ctrl_ids=fleet.servo,
+        servo_targets=np.zeros(0),
+        state_map=fleet.state_map,
+        rate_joints=fleet.rate_joints,
+    )
+
+
+def site_plant(vehicle: Vehicle, x0: np.ndarray, physics: PhysicsOptions) -> Plant:
+    """One vehicle's own (site-servo) model at state ``x0`` (n,), as :class:`tflsim.rollout.Plant` starts it."""
+    compiled = VehiclePhysics.build(vehicle, options=physics)
+    sm = compiled.state_map
+    return Plant(
+        mode=loop.SITE,
+        model=compiled.model,
+        data=compiled.make_data(np.asarray(x0, dtype=float)),
+        qadr=sm.qpos_adr[None],
+        dadr=sm.dof_adr[None],
+        ctrl_ids=np.r_[compiled.input_actuator, compiled.servo_actuators][None].astype(np.int64),
+        servo_targets=compiled.servo_targets.astype(float),
+        state_map=sm,
+        rate_joints=np.array([list(sm.dof_adr).index(d) for d in sm.rate_dofs], dtype=np.int64),
+    )
+
+
+class CompiledRun:
+    """N vehicles under TFL from states ``x0`` (N, n) already set in ``plant.data``.
+
+    Args:
+      gains, relative_degree, tolerance: the law's (as :class:`controllers.tfl.TFLController`).
+      period: control period, s; ``substeps`` physics steps each. k_end: the last row's step.
+      every: a row every this many steps. max_slip_ratio: slip above this fraction of the speed diverges.
+      laps: on a closed path, the laps that complete the run (0: it runs to ``k_end``).
+
+    Raises:
+      ValueError: a start outside the path's tube.
+      TypeError: a path without compiled geometry.
+    """
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        path: Path,
+        x0: np.ndarray,
+        plant: Plant,
+        *,
+        gains,
+        relative_degree: int | None,
+        tolerance: float,
+        period: float,
+        substeps: int,
+        k_end: int,
+        every: int = 1,
+        max_slip_ratio: float = 0.1,
+        laps: float = 0.0,
+    ) -> None:
+        self.vehicle, self.path, self.plant = vehicle, path, plant
+        self.k_end, self.every, self.period, self.substeps = k_end, every, period, substeps
+        self.laps = laps
+        self.lap_target = laps * path.length if path.closed else 0.0
+        count = len(x0)
+        self.run = loop.closed_loop(vehicle.spec, relative_degree)
+        law_info = loop.abstract_law(vehicle.spec, relative_degree)[0]
+        self.r = law_info.relative_degree
+        self.width = 10 + vehicle.n + self.r
+        gains = np.array(check_hurwitz(thesis_gains(self.r) if gains is None else gains, relative_degree=self.r))
+        lower, upper = vehicle.state_bounds()
+        sm = plant.state_map
+        # Copies of their own: a thread's reference counts on shared arrays would bounce between cores.
+        self._constants = copy.deepcopy(
+            (sm.joint_of_state, sm.state_of_joints, sm.position_states, sm.rate_states, plant.rate_joints,
+             path_data(path), np.array(list(vehicle.params.values()), dtype=float), gains, lower, upper)
+        )  # fmt: skip
+        self.tolerance = tolerance
+        self.y = np.zeros((count, 2))
+        self.u_path, self.dist, self.s_last = np.zeros(count), np.zeros(count), np.zeros(count)
+        self.seg, self.at_end = np.zeros(count, dtype=np.int64), np.zeros(count, dtype=np.bool_)
+        for i, x in enumerate(x0):
+            self.y[i] = vehicle.output(x)
+            p = path.project(self.y[i])
+            if abs(p.distance) >= path.tube_radius:
+                which = "the initial output point" if count == 1 else f"start {i}'s output point"
+                raise ValueError(
+                    f"{which} is {abs(p.distance):.3g} m from path {path.name!r}, outside its tube "
+                    f"(radius {path.tube_radius:.3g} m); start closer"
+                )
+            self.u_path[i], self.seg[i], self.dist[i], self.at_end[i], self.s_last[i] = (
+                p.u, p.segment, p.distance, p.at_end, p.s
+            )  # fmt: skip
+        self.open_target = path.length - self.s_last
+        speeds = np.array([math.hypot(*vehicle.fgh(x)[0][:2]) for x in x0])
+        self.slip_limit = max_slip_ratio * speeds
+        self.progress, self.slip = np.zeros(count), np.zeros(count)
+        self.status = np.zeros(count, dtype=np.int64)
+        self.stop_step = np.full(count, -1, dtype=np.int64)
+        self.targets = np.zeros(plant.qadr.shape)
+        self.metrics = np.zeros((count, 5))  # sum e^2, max |e|, rows, max slip, saturated rows
+
+    def slots(self) -> int:
+        """Row slots of the whole run: ``ceil(k_end / every) + 1``."""
+        return -(-self.k_end // self.every) + 1
+
+    def advance(self, k0: int, rows: np.ndarray, slot0: int) -> int:
+        """Run from step ``k0`` while rows fit in ``rows`` (B, N, width), whose first slot is ``slot0``;
+        returns the next step (past ``k_end`` when done). Cold projections are done here."""
+        k_stop = min(self.k_end + 1, (slot0 + len(rows) - 1) * self.every + 1)
+        k = self._call(k0, k_stop, rows, slot0)
+        for i in np.flatnonzero(self.status == loop.NEEDS_COLD):
+            self._cold(i)
+        return k
+
+    def compile(self) -> None:
+        """Compile (or load from the cache) outside any timing: a call that runs no step."""
+        self._call(self.k_end + 1, self.k_end + 1, np.zeros((1, len(self.status), self.width)), 0)
+
+    def _call(self, k0: int, k_stop: int, rows: np.ndarray, slot0: int) -> int:
+        p, (P, S, pos_states, rate_states, rate_joints, path, params, gains, lo, hi) = self.plant, self._constants
+        return self.run(
+            p.mode, p.model._address, p.data._address, p.data.qpos, p.data.qvel, p.data.ctrl,
+            p.data.actuator_velocity, p.data.warning.number, p.qadr, p.dadr, p.ctrl_ids, p.servo_targets, P, S,
+            pos_states, rate_states, rate_joints, path, params, gains, self.vehicle.input_limit, lo, hi,
+            self.tolerance, p.model.opt.timestep, self.period, self.substeps, k0, k_stop, self.k_end, self.every,
+            slot0, self.lap_target, self.open_target, self.slip_limit, self.u_path, self.dist, self.progress,
+            self.s_last, self.seg, self.at_end, self.y, self.slip, self.status, self.stop_step, self.targets,
+            self.metrics, rows,
+        )  # fmt: skip
+
+    def _cold(self, i: int) -> None:
+        """The cold search for vehicle ``i`` (its warm start failed), then its progress, as Rollout does."""
+        p = cold_project(self.path, float(self.y[i, 0]), float(self.y[i, 1]))
+        self.u_path[i], self.seg[i], self.dist[i], self.at_end[i] = p.u, p.segment, p.distance, p.at_end
+        ds = p.s - self.s_last[i]
+        if self.path.closed:
+            ds = (ds + self.path.length / 2) % self.path.length - self.path.length / 2
+        self.progress[i] += ds
+        self.s_last[i] = p.s
+        self.status[i] = loop.RUNNING
+
+    def reason(self, i: int) -> tuple[str, str]:
+        """(status, reason) of vehicle ``i`` as :func:`tflsim.simulation.simulate` words them."""
+        code = int(self.status[i])
+        if code == loop.RUNNING:
+            return "ok", "duration reached"
+        if code == loop.FINISHED and self.path.closed:
+            return "ok", f"completed {self.laps:g} lap(s)"
+        why = REASONS[code].format(t=self.stop_step[i] * self.period, e=abs(self.dist[i]), slip=self.slip[i])
+        return ("ok" if code == loop.FINISHED else "failed"), why

@@ -1,0 +1,152 @@
+"""Many vehicles of one kind on one path under TFL, fast: a :class:`models.fleet.Fleet` stepped by
+the compiled loop of :mod:`tflsim.compiled_loop`, split across threads.
+
+Each thread owns a shard (its own fleet model and ``MjData``) and runs the loop in compiled
+code without the GIL, so shards step in parallel. Per vehicle the rows are those of
+:func:`tflsim.simulation.simulate` with ``PhysicsOptions(actuation="joint")`` (tested to
+1e-9 m); a vehicle that stops (fails, or reaches an open path's end) comes to rest and its
+later rows repeat its last one, while the others go on.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from models import PhysicsOptions, Vehicle
+from paths import Path
+from tflsim.compiled_run import CompiledRun, fleet_plant
+from tflsim.simulation import InitialCondition, end_step
+
+
+@dataclass
+class FleetResult:
+    """N runs of the same duration; rows every ``record_every`` control steps (the first at t = 0).
+
+    Attributes:
+      times: (k,) s. states: (k, N, n). inputs: (k, N) (NaN once stopped). errors: (k, N) m.
+      progress: (k, N) m. status, reason: per vehicle (``"ok"`` / ``"failed"``, and why).
+      e_rms_m, e_max_m: (N,) over every control step. saturated_steps: (N,). max_slip_mps: (N,).
+      control_steps: vehicle control steps simulated. wall_time: s (the loop, without compilation).
+    """
+
+    times: np.ndarray
+    states: np.ndarray
+    inputs: np.ndarray
+    errors: np.ndarray
+    progress: np.ndarray
+    status: list[str]
+    reason: list[str]
+    e_rms_m: np.ndarray
+    e_max_m: np.ndarray
+    saturated_steps: np.ndarray
+    max_slip_mps: np.ndarray
+    control_steps: int
+    wall_time: float
+
+    @property
+    def vehicle_steps_per_s(self) -> float:
+        """Vehicle control steps per wall-clock second."""
+        return self.control_steps / self.wall_time if self.wall_time > 0 else math.nan
+
+
+def simulate_fleet(
+    vehicle: Vehicle,
+    path: Path,
+    initials: list[InitialCondition],
+    *,
+    duration: float,
+    control_period: float | None = None,
+    physics: PhysicsOptions = PhysicsOptions(actuation="joint"),
+    gains: tuple[float, ...] | None = None,
+    relative_degree: int | None = None,
+    singular_tolerance: float = 1e-9,
+    max_slip_ratio: float = 0.1,
+    record_every: int = 1,
+    threads: int = 1,
+) -> FleetResult:
+    """Run TFL (distance implicit function) on ``len(initials)`` copies of ``vehicle`` for ``duration`` s.
+
+    Args:
+      control_period: s between control updates (a multiple of the physics step); ``None``: every step.
+      physics: time step and servo rate (the actuation is always the fleet's joint servos).
+      gains, relative_degree, singular_tolerance: as :class:`controllers.tfl.TFLController`'s.
+      max_slip_ratio: a servo velocity error above this fraction of the speed is divergence.
+      record_every: keep a row every this many control steps (the metrics use every step).
+      threads: shards stepped in parallel (at most the number of vehicles).
+
+    Raises:
+      ValueError: a start outside the path's tube, or bad options.
+      TypeError: a path kind without compiled geometry.
+    """
+    if not initials:
+        raise ValueError("simulate_fleet needs at least one initial condition")
+    for name, value in (("record_every", record_every), ("threads", threads)):
+        if not (isinstance(value, int) and value >= 1):
+            raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
+    period = control_period or physics.timestep
+    x0 = np.array([ic.resolve(vehicle, path) for ic in initials], dtype=float)
+    parts = [p for p in np.array_split(np.arange(len(x0)), min(threads, len(x0))) if len(p)]
+    runs = [
+        CompiledRun(
+            vehicle,
+            path,
+            x0[p],
+            fleet_plant(vehicle, x0[p], physics),
+            gains=gains,
+            relative_degree=relative_degree,
+            tolerance=singular_tolerance,
+            period=period,
+            substeps=max(1, round(period / physics.timestep)),
+            k_end=end_step(duration, period),
+            every=record_every,
+            max_slip_ratio=max_slip_ratio,
+        )
+        for p in parts
+    ]
+    runs[0].compile()  # once per process (or loaded from the cache), outside the timing
+    tables = [np.full((run.slots(), len(run.status), run.width), np.nan) for run in runs]
+
+    def finish(job: tuple[CompiledRun, np.ndarray]) -> None:
+        run, rows = job
+        k = 0
+        while k <= run.k_end:
+            k = run.advance(k, rows, 0)
+
+    start = time.perf_counter()
+    if len(runs) == 1:
+        finish((runs[0], tables[0]))
+    else:
+        with ThreadPoolExecutor(len(runs)) as pool:
+            list(pool.map(finish, zip(runs, tables)))
+    wall = time.perf_counter() - start
+    return _result(runs, np.concatenate(tables, axis=1), vehicle.n, wall)
+
+
+def _result(runs: list[CompiledRun], table: np.ndarray, n: int, wall: float) -> FleetResult:
+    outcomes = [run.reason(i) for run in runs for i in range(len(run.status))]
+    for row in range(1, len(table)):  # a stopped vehicle's later rows repeat its last one
+        gap = np.isnan(table[row, :, 0])
+        table[row, gap] = table[row - 1, gap]
+        table[row, gap, 1] = np.nan
+    metrics = np.concatenate([run.metrics for run in runs])
+    first = runs[0]
+    return FleetResult(
+        times=np.minimum(np.arange(len(table)) * first.every, first.k_end) * first.period,
+        states=table[:, :, 8 : 8 + n],
+        inputs=table[:, :, 1],
+        errors=table[:, :, 2],
+        progress=table[:, :, 3],
+        status=[s for s, _ in outcomes],
+        reason=[r for _, r in outcomes],
+        e_rms_m=np.sqrt(metrics[:, 0] / metrics[:, 2]),
+        e_max_m=metrics[:, 1],
+        saturated_steps=metrics[:, 4].astype(int),
+        max_slip_mps=metrics[:, 3],
+        control_steps=int(metrics[:, 2].sum()),
+        wall_time=wall,
+    )

@@ -1,0 +1,106 @@
+""":func:`tflsim.simulation.simulate` through the compiled loop, where it applies: TFL with the
+distance implicit function, no scenario, the mujoco backend, a path with compiled geometry.
+
+The rows, the outcome and its wording are those of the Python loop (tests compare every
+column); only the speed differs (about 25x on the car). ``SimulationOptions(compiled=False)``
+always takes the Python loop.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from controllers import Controller
+from controllers.tfl import TFLController
+from models import PhysicsOptions, Vehicle
+from paths import Path
+from paths.analytic import Circle, Sine
+from paths.polynomial import PolynomialPath
+from tflsim.result import Result, RowLog, build_result
+
+#: Rows per call of the compiled loop: between calls the progress callback runs.
+CHUNK_ROWS = 1 << 14
+
+
+def compiled_loop_applies(vehicle: Vehicle, path: Path, controller: Controller, *, backend: str, scenario: str) -> bool:
+    """Whether the compiled loop runs this (else the Python loop does)."""
+    return (
+        backend == "mujoco"
+        and scenario.strip() == "none"
+        and type(controller) is TFLController
+        and controller.implicit_kind == "distance"
+        and isinstance(path, (PolynomialPath, Circle, Sine))
+    )
+
+
+def simulate_compiled(
+    vehicle: Vehicle,
+    path: Path,
+    controller: TFLController,
+    x0: np.ndarray,
+    *,
+    duration: float,
+    k_end: int,
+    period: float,
+    physics: PhysicsOptions,
+    laps: float,
+    target: float,
+    started_on_path: bool,
+    max_slip_ratio: float,
+    on_progress: Callable[[float], None] | None,
+) -> Result:
+    """One run of ``controller`` from state ``x0`` (n,) (see :func:`tflsim.simulation.simulate`).
+
+    Args:
+      k_end: the step of the last row (the duration's). laps: laps that complete a closed path (0: none).
+      target: progress that completes the run, m (for the progress callback).
+    """
+    from tflsim.compiled_run import CompiledRun, fleet_plant, site_plant  # imports numba
+
+    if physics.actuation == "joint":
+        plant = fleet_plant(vehicle, x0[None], physics)
+    else:
+        plant = site_plant(vehicle, x0, physics)
+    law = controller.law
+    run = CompiledRun(
+        vehicle,
+        path,
+        x0[None],
+        plant,
+        gains=controller.gains,
+        relative_degree=law.relative_degree if law.approximate else None,
+        tolerance=controller.singular_tolerance,
+        period=period,
+        substeps=max(1, round(period / physics.timestep)),
+        k_end=k_end,
+        max_slip_ratio=max_slip_ratio,
+        laps=laps,
+    )
+    run.compile()
+    blocks, k = [], 0
+    start = time.perf_counter()
+    while k <= k_end:
+        if on_progress is not None:
+            on_progress(min(1.0, max(k * period / duration, run.progress[0] / target if target > 0 else 0.0)))
+        rows = np.full((CHUNK_ROWS, 1, run.width), np.nan)
+        k_next = run.advance(k, rows, k)
+        blocks.append(rows[: min(k_next, k_end + 1) - k, 0])
+        k = k_next
+    wall = time.perf_counter() - start
+    if on_progress is not None:
+        on_progress(1.0)
+    table = np.concatenate(blocks)
+    table = table[~np.isnan(table[:, 0])]  # steps after the run stopped wrote no row
+    status, reason = run.reason(0)
+    return build_result(
+        RowLog.from_table(vehicle.n, table),
+        path,
+        target_progress=target,
+        started_on_path=started_on_path,
+        status=status,
+        reason=reason,
+        wall_time=wall,
+    )
