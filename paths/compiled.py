@@ -1,9 +1,9 @@
 """A path's geometry and warm-started projection as compiled (numba) code.
 
-:func:`path_data` packs a path into arrays; the ``@njit`` functions here repeat, operation
-for operation, the scalar fast paths of :mod:`paths.projection` and :meth:`Path.jet`
-(Newton from the previous foot point, the Frenet data at the foot, the arc length), so a
-compiled closed loop gets the very numbers the Python loop gets. The cold search (a
+:func:`path_data` packs a path into arrays; the ``@njit`` functions here give the numbers of
+the scalar fast paths of :mod:`paths.projection` and :meth:`Path.jet` (Newton from the
+previous foot point, whose very function is compiled here; the Frenet data at the foot;
+the arc length), so a compiled closed loop gets the numbers the Python loop gets. The cold search (a
 KD-tree) stays in Python: a compiled loop hands the rare query whose warm start fails
 back to :func:`paths.projection.cold_project`.
 
@@ -19,10 +19,10 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from paths import projection
 from paths.analytic import Circle, Sine
 from paths.path import Path
 from paths.polynomial import PolynomialPath
-from paths.projection import STEP_TOLERANCE_M
 
 POLYNOMIAL, CIRCLE, SINE = 0, 1, 2
 
@@ -135,52 +135,17 @@ def eval3(p, u, seg):
     return dx, dy, ddx, ddy, 0.0, a / w**3 * math.sin(u / w)
 
 
+_newton_steps = numba.njit(nogil=True, cache=True, inline="always")(projection.newton_steps)
+_beyond = numba.njit(nogil=True, cache=True, inline="always")(projection.beyond)
+_signed_distance = numba.njit(nogil=True, cache=True, inline="always")(projection.signed_distance)
+
+
 @numba.njit(nogil=True, cache=True, inline="always")
 def newton(p, y1, y2, u, seg):
     """:func:`paths.projection.newton`: (u, segment, signed distance, at_end, converged)."""
-    breaks = p.breaks
-    last = len(breaks) - 2
-    at_end = False
-    converged = False
-    x = yy = dx = dy = 0.0
-    for _ in range(50):
-        x, yy, dx, dy, ddx, ddy = eval2(p, u, seg)
-        ex, ey = x - y1, yy - y2
-        g = ex * dx + ey * dy
-        speed2 = dx * dx + dy * dy
-        gp = speed2 + ex * ddx + ey * ddy
-        step = -g / gp if gp > 1e-12 * speed2 else -g / speed2
-        if abs(step) * math.sqrt(speed2) < STEP_TOLERANCE_M:
-            converged = True
-            break
-        if at_end and (step < 0.0) == (u <= breaks[0]):
-            converged = True
-            break
-        width = breaks[seg + 1] - breaks[seg]
-        if abs(step) > width:
-            step = math.copysign(width, step)
-        u += step
-        at_end = False
-        while u < breaks[seg]:
-            if seg > 0:
-                seg -= 1
-            elif p.closed:
-                seg, u = last, u + p.period
-            else:
-                u, at_end = breaks[0], True
-        while u > breaks[seg + 1]:
-            if seg < last:
-                seg += 1
-            elif p.closed:
-                seg, u = 0, u - p.period
-            else:
-                u, at_end = breaks[-1], True
-    ex, ey = y1 - x, y2 - yy
-    if at_end:
-        at_end = abs(ex * dx + ey * dy) > STEP_TOLERANCE_M * math.sqrt(dx * dx + dy * dy)
-    side = ey * dx - ex * dy
-    distance = math.copysign(math.hypot(ex, ey), side if side else 1.0) if at_end else side / math.hypot(dx, dy)
-    return u, seg, distance, at_end, converged
+    u, seg, at_end, converged, x, yy, dx, dy = _newton_steps(eval2, p, p.breaks, p.closed, p.period, y1, y2, u, seg)
+    at_end = at_end and _beyond(y1, y2, x, yy, dx, dy)
+    return u, seg, _signed_distance(y1, y2, x, yy, dx, dy, at_end), at_end, converged
 
 
 @numba.njit(nogil=True, cache=True, inline="always")

@@ -79,20 +79,29 @@ def signed_distance(y1: float, y2: float, x: float, y: float, dx: float, dy: flo
     return side / math.hypot(dx, dy)
 
 
-def _beyond(y1: float, y2: float, x: float, y: float, dx: float, dy: float) -> bool:
+def beyond(y1: float, y2: float, x: float, y: float, dx: float, dy: float) -> bool:
     """Whether ``(y1, y2)``, closest to the end point ``(x, y)`` with tangent ``(dx, dy)``, lies
     beyond it; a point level with the end (a perpendicular foot, e.g. a start on the path) does not."""
     return abs((y1 - x) * dx + (y2 - y) * dy) > STEP_TOLERANCE_M * math.sqrt(dx * dx + dy * dy)
 
 
-def newton(path: Path, y1: float, y2: float, u: float, seg: int) -> tuple[Projection, bool]:
-    """Newton's method on |r(u) - y|^2 from ``u``; returns the result and whether it converged."""
-    breaks = path._breaks_list
+def newton_steps(eval2, geometry, breaks, closed, period, y1: float, y2: float, u: float, seg: int):
+    """Newton's method on |r(u) - y|^2 from ``u`` in segment ``seg``, written once for Python and for
+    numba (:mod:`paths.compiled` compiles this very function with its own ``eval2``).
+
+    Args:
+      eval2: ``eval2(geometry, u, seg) -> (x, y, x', y', x'', y'')``.
+      breaks: segment ends (a list or an array). closed: a loop. period: of ``u``.
+
+    Returns:
+      (u, seg, at_end, converged, x, y, x', y') at the last evaluation; ``at_end``: stopped at an end.
+    """
     last = len(breaks) - 2
     at_end = False
     converged = False
+    x = yy = dx = dy = 0.0
     for _ in range(50):
-        x, yy, dx, dy, ddx, ddy = path._eval2(u, seg)
+        x, yy, dx, dy, ddx, ddy = eval2(geometry, u, seg)
         ex, ey = x - y1, yy - y2
         g = ex * dx + ey * dy
         speed2 = dx * dx + dy * dy
@@ -113,20 +122,31 @@ def newton(path: Path, y1: float, y2: float, u: float, seg: int) -> tuple[Projec
         while u < breaks[seg]:
             if seg > 0:
                 seg -= 1
-            elif path.closed:
-                seg, u = last, u + path.period
+            elif closed:
+                seg, u = last, u + period
             else:
                 u, at_end = breaks[0], True
         while u > breaks[seg + 1]:
             if seg < last:
                 seg += 1
-            elif path.closed:
-                seg, u = 0, u - path.period
+            elif closed:
+                seg, u = 0, u - period
             else:
                 u, at_end = breaks[-1], True
-    at_end = at_end and _beyond(y1, y2, x, yy, dx, dy)
-    distance = signed_distance(y1, y2, x, yy, dx, dy, at_end)
-    return Projection(u, seg, distance, (x, yy), at_end, path), converged
+    return u, seg, at_end, converged, x, yy, dx, dy
+
+
+def _path_eval2(path: Path, u: float, seg: int) -> tuple[float, float, float, float, float, float]:
+    return path._eval2(u, seg)
+
+
+def newton(path: Path, y1: float, y2: float, u: float, seg: int) -> tuple[Projection, bool]:
+    """Newton's method on |r(u) - y|^2 from ``u``; returns the result and whether it converged."""
+    u, seg, at_end, converged, x, yy, dx, dy = newton_steps(
+        _path_eval2, path, path._breaks_list, path.closed, path.period, y1, y2, u, seg
+    )
+    at_end = at_end and beyond(y1, y2, x, yy, dx, dy)
+    return Projection(u, seg, signed_distance(y1, y2, x, yy, dx, dy, at_end), (x, yy), at_end, path), converged
 
 
 def project(path: Path, y1: float, y2: float, hint: Projection | None) -> Projection:
@@ -176,7 +196,7 @@ def cold_project(path: Path, y1: float, y2: float) -> Projection:
                 u, at_end = float(end), True
     seg = int(path._segment_of(np.array(u)))
     x, yy, dx, dy, _, _ = path._eval2(u, seg)
-    at_end = at_end and _beyond(y1, y2, x, yy, dx, dy)
+    at_end = at_end and beyond(y1, y2, x, yy, dx, dy)
     return Projection(u, seg, signed_distance(y1, y2, x, yy, dx, dy, at_end), (x, yy), at_end, path)
 
 

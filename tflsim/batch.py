@@ -1,5 +1,6 @@
-"""Many vehicles of one kind on one path, stepped together: the TFL law, the projection and the
-physics vectorised over vehicles.
+"""Many vehicles of one kind on one path, stepped together with numpy: the TFL law, the projection
+and the physics vectorised over vehicles. The engine of the vector environment; for speed,
+:func:`tflsim.fleet.simulate_fleet` runs TFL compiled.
 
 Physics: ``mujoco.rollout`` advances N independent ``MjData`` of the vehicle's model
 (joint and site servos per vehicle, so the cost stays linear in N) one control period
@@ -11,9 +12,7 @@ fails is frozen (its later rows repeat its last state) while the others go on.
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -28,31 +27,8 @@ from paths import Path
 from paths.frenet import frenet
 from paths.implicit import distance_jet
 from paths.projection import project_many
+from tflsim.result import BatchResult
 from tflsim.simulation import InitialCondition
-
-
-@dataclass
-class BatchResult:
-    """N runs, one row per control update (the first at t = 0).
-
-    Attributes:
-      times: (k,) s. states: (k, N, n). inputs: (k, N). errors: (k, N) m. progress: (k, N) m.
-      status, reason: per vehicle (``"ok"`` / ``"failed"``). wall_time: s.
-    """
-
-    times: np.ndarray
-    states: np.ndarray
-    inputs: np.ndarray
-    errors: np.ndarray
-    progress: np.ndarray
-    status: list[str]
-    reason: list[str]
-    wall_time: float
-
-    @property
-    def vehicle_steps_per_s(self) -> float:
-        """Vehicle control steps per wall-clock second."""
-        return self.errors.size / self.wall_time if self.wall_time > 0 else math.nan
 
 
 class BatchTFL:
@@ -259,5 +235,10 @@ def simulate_batch(
         progress=rows_p,
         status=status,
         reason=reason,
+        e_rms_m=np.sqrt(np.mean(rows_e**2, axis=0)),
+        e_max_m=np.max(np.abs(rows_e), axis=0),
+        saturated_steps=np.sum(np.abs(rows_u) >= vehicle.input_limit, axis=0),
+        max_slip_mps=np.full(count, np.nan),  # not measured here
+        control_steps=rows_e.size,
         wall_time=wall,
     )

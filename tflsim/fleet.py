@@ -10,48 +10,16 @@ later rows repeat its last one, while the others go on.
 
 from __future__ import annotations
 
-import math
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import numpy as np
 
 from models import PhysicsOptions, Vehicle
 from paths import Path
 from tflsim.compiled_run import CompiledRun, fleet_plant
+from tflsim.result import BatchResult
 from tflsim.simulation import InitialCondition, end_step
-
-
-@dataclass
-class FleetResult:
-    """N runs of the same duration; rows every ``record_every`` control steps (the first at t = 0).
-
-    Attributes:
-      times: (k,) s. states: (k, N, n). inputs: (k, N) (NaN once stopped). errors: (k, N) m.
-      progress: (k, N) m. status, reason: per vehicle (``"ok"`` / ``"failed"``, and why).
-      e_rms_m, e_max_m: (N,) over every control step. saturated_steps: (N,). max_slip_mps: (N,).
-      control_steps: vehicle control steps simulated. wall_time: s (the loop, without compilation).
-    """
-
-    times: np.ndarray
-    states: np.ndarray
-    inputs: np.ndarray
-    errors: np.ndarray
-    progress: np.ndarray
-    status: list[str]
-    reason: list[str]
-    e_rms_m: np.ndarray
-    e_max_m: np.ndarray
-    saturated_steps: np.ndarray
-    max_slip_mps: np.ndarray
-    control_steps: int
-    wall_time: float
-
-    @property
-    def vehicle_steps_per_s(self) -> float:
-        """Vehicle control steps per wall-clock second."""
-        return self.control_steps / self.wall_time if self.wall_time > 0 else math.nan
 
 
 def simulate_fleet(
@@ -68,7 +36,7 @@ def simulate_fleet(
     max_slip_ratio: float = 0.1,
     record_every: int = 1,
     threads: int = 1,
-) -> FleetResult:
+) -> BatchResult:
     """Run TFL (distance implicit function) on ``len(initials)`` copies of ``vehicle`` for ``duration`` s.
 
     Args:
@@ -127,7 +95,7 @@ def simulate_fleet(
     return _result(runs, np.concatenate(tables, axis=1), vehicle.n, wall)
 
 
-def _result(runs: list[CompiledRun], table: np.ndarray, n: int, wall: float) -> FleetResult:
+def _result(runs: list[CompiledRun], table: np.ndarray, n: int, wall: float) -> BatchResult:
     outcomes = [run.reason(i) for run in runs for i in range(len(run.status))]
     for row in range(1, len(table)):  # a stopped vehicle's later rows repeat its last one
         gap = np.isnan(table[row, :, 0])
@@ -135,7 +103,7 @@ def _result(runs: list[CompiledRun], table: np.ndarray, n: int, wall: float) -> 
         table[row, gap, 1] = np.nan
     metrics = np.concatenate([run.metrics for run in runs])
     first = runs[0]
-    return FleetResult(
+    return BatchResult(
         times=np.minimum(np.arange(len(table)) * first.every, first.k_end) * first.period,
         states=table[:, :, 8 : 8 + n],
         inputs=table[:, :, 1],

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -167,3 +168,35 @@ def build_result(
         reason=reason,
         wall_time=wall_time,
     )
+
+
+@dataclass
+class BatchResult:
+    """N runs of the same duration (:func:`tflsim.fleet.simulate_fleet`, :func:`tflsim.batch.simulate_batch`);
+    rows every ``record_every`` control steps (the first at t = 0).
+
+    Attributes:
+      times: (k,) s. states: (k, N, n). inputs: (k, N) (NaN once stopped). errors: (k, N) m.
+      progress: (k, N) m. status, reason: per vehicle (``"ok"`` / ``"failed"``, and why).
+      e_rms_m, e_max_m: (N,) over every control step. saturated_steps: (N,). max_slip_mps: (N,).
+      control_steps: vehicle control steps simulated. wall_time: s (the loop, without compilation).
+    """
+
+    times: np.ndarray
+    states: np.ndarray
+    inputs: np.ndarray
+    errors: np.ndarray
+    progress: np.ndarray
+    status: list[str]
+    reason: list[str]
+    e_rms_m: np.ndarray
+    e_max_m: np.ndarray
+    saturated_steps: np.ndarray
+    max_slip_mps: np.ndarray
+    control_steps: int
+    wall_time: float
+
+    @property
+    def vehicle_steps_per_s(self) -> float:
+        """Vehicle control steps per wall-clock second."""
+        return self.control_steps / self.wall_time if self.wall_time > 0 else math.nan
