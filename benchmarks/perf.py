@@ -9,11 +9,13 @@ Prints the Markdown section recorded in BENCHMARKS.md:
 3. The gymnasium env step against gymnasium's InvertedPendulum-v5 step, and the batched vector env.
 4. Per-step cost against the number of path waypoints (40 and 100,000).
 5. `tflsim bench --quick` on 1 and 2 worker processes.
-6. Start-up: `tflsim run` to its first simulated step.
+6. Memory: peak resident memory of a 1-minute and a 1-hour `tflsim run` (streamed).
+7. Start-up: `tflsim run` to its first simulated step.
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import tempfile
@@ -183,21 +185,36 @@ def bench_workers() -> list[str]:
     ]
 
 
-def memory() -> list[str]:
-    """Peak traced memory of a 60 s run at 1 kHz, extrapolated to one hour (results are kept in memory)."""
-    import tracemalloc
+def _peak_rss_mb(command: list[str]) -> float:
+    """Peak resident memory (MB) of a child process running ``command``."""
+    child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(child.pid, 0)
+    if status != 0:
+        raise RuntimeError(f"{command} failed ({status})")
+    return usage.ru_maxrss / 1024  # kB on Linux
 
-    car, track = get_vehicle("car"), get_path("indy")
-    controller = make_controller("tfl", car, track)
-    tracemalloc.start()
-    result = simulate(car, track, controller, options=SimulationOptions(duration=60.0, control_period=1e-3))
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    per_hour = peak / 60.0 * 3600.0 / 1e9
-    return [
-        f"| memory of a 60 s run at 1 kHz ({len(result.times)} rows) | {peak / 1e6:.0f} MB peak | | "
-        f"grows linearly: about {per_hour:.1f} GB per simulated hour (goal: flat) |"
-    ]
+
+def memory() -> list[str]:
+    """Peak memory of `tflsim run` (rows streamed to the recording and the metrics) for 1 minute and
+    1 hour of simulated time at 1 kHz control."""
+    rows = []
+    peaks = {}
+    with tempfile.TemporaryDirectory() as folder:
+        for seconds in (60, 3600):
+            out = f"{folder}/run{seconds}.rrd"
+            command = [sys.executable, "-m", "tflsim.cli", "run", "car", "indy", "--duration", str(seconds)]
+            start = time.perf_counter()
+            peaks[seconds] = _peak_rss_mb([*command, "--control-period", "1e-3", "--out", out])
+            wall = time.perf_counter() - start
+            size = os.path.getsize(out) / 1e6
+            rows.append(
+                f"| `tflsim run car indy --duration {seconds}` at 1 kHz, recording streamed | "
+                f"{peaks[seconds]:.0f} MB peak resident ({wall:.0f} s wall, {size:.0f} MB .rrd) | | |"
+            )
+    rows.append(
+        f"| memory, 1 hour against 1 minute simulated | {peaks[3600] / peaks[60]:.2f}x | | goal: flat |"
+    )
+    return rows
 
 
 def start_up() -> list[str]:

@@ -78,7 +78,8 @@ def _check_writable(out: str, option: str = "--out") -> None:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from controllers import make_controller
-    from tflsim.metrics import metrics
+    from tflsim.metrics import MetricsAccumulator
+    from tflsim.result import Result
     from tflsim.simulation import InitialCondition, SimulationOptions, simulate
 
     vehicle = get_vehicle(args.vehicle, **parse_params(args.param))
@@ -98,28 +99,54 @@ def _cmd_run(args: argparse.Namespace) -> int:
         physics=PhysicsOptions(actuation=args.actuation),
         compiled={"auto": None, "compiled": True, "python": False}[args.loop],
     )
-    with _progress_bar(enabled=not args.json and sys.stderr.isatty(), label=f"{vehicle.name} on {path.name}") as bar:
-        result = simulate(vehicle, path, controller, initial=initial, options=run_options, on_progress=bar)
-    values = metrics(result)
-    rrd = None
+    properties = {
+        "vehicle": vehicle.name,
+        "path": path.name,
+        "controller": args.controller,
+        "params": dict(vehicle.params),
+        "gains": list(getattr(controller, "gains", ())) or "n/a",
+        "input": f"{vehicle.spec.input.name} [{vehicle.spec.input.unit}]",
+        "backend": args.backend,
+        "control_period_s": args.control_period,
+        "initial": f"s {args.start} m, offset {args.offset} m, heading offset {args.heading_offset} rad"
+        + (f", state {args.state}" if args.state else ""),
+        "seed": "none (a run is deterministic)",
+        "tflsim": __version__,
+    }
+    # The rows stream to the recording and the metrics as they are made: memory stays flat.
+    accumulator = MetricsAccumulator()
+    writer = None
     if args.out:
-        from tflsim.recording import write_recording
+        from tflsim.recording import RecordingWriter
 
-        properties = {
-            "vehicle": vehicle.name,
-            "path": path.name,
-            "controller": args.controller,
-            "params": dict(vehicle.params),
-            "gains": list(getattr(controller, "gains", ())) or "n/a",
-            "input": f"{vehicle.spec.input.name} [{vehicle.spec.input.unit}]",
-            "backend": args.backend,
-            "control_period_s": args.control_period,
-            "initial": f"s {args.start} m, offset {args.offset} m, heading offset {args.heading_offset} rad"
-            + (f", state {args.state}" if args.state else ""),
-            "seed": "none (a run is deterministic)",
-            "tflsim": __version__,
-        }
-        rrd = str(write_recording(result, path, args.out, vehicle=vehicle, properties=properties))
+        writer = RecordingWriter(path, args.out, vehicle=vehicle, properties=properties)
+
+    def take(chunk: Result) -> None:
+        accumulator.add(chunk)
+        if writer is not None:
+            writer.add(chunk)
+
+    rrd = None
+    try:
+        label = f"{vehicle.name} on {path.name}"
+        with _progress_bar(enabled=not args.json and sys.stderr.isatty(), label=label) as bar:
+            result = simulate(
+                vehicle,
+                path,
+                controller,
+                initial=initial,
+                options=run_options,
+                on_progress=bar,
+                on_chunk=take,
+                keep_rows=False,
+            )
+        if writer is not None:
+            rrd = str(writer.close(result))
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+    values = accumulator.finish(result)
     summary = {
         "vehicle": vehicle.name,
         "path": path.name,

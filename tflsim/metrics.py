@@ -36,31 +36,96 @@ def metrics(result: Result, *, tolerance: float = 0.05) -> dict[str, float]:
       ``steps_per_s``
       (control steps per wall-clock second).
     """
-    t, e = result.times, result.errors
-    t_conv = time_to_converge(t, e, tolerance)
-    after = e[t >= t_conv] if math.isfinite(t_conv) else np.array([math.nan])
-    progress = float(result.progress[-1])
-    lap_time = math.nan
-    if result.path_closed and progress >= result.path_length:
-        lap_time = float(t[np.argmax(result.progress >= result.path_length)])
-    duration = float(t[-1]) if len(t) else 0.0
-    return {
-        "e_rms_m": float(np.sqrt(np.mean(e**2))),
-        "e_mean_m": float(np.mean(np.abs(e))),
-        "e_max_m": float(np.max(np.abs(e))),
-        "e_rms_converged_m": float(np.sqrt(np.mean(after**2))),
-        "e_max_converged_m": float(np.max(np.abs(after))),
-        "t_converge_s": t_conv,
-        "final_error_m": float(e[-1]),
-        "invariance_error_m": float(np.max(np.abs(e))) if result.started_on_path else math.nan,
-        "progress_m": progress,
-        "completion": min(1.0, max(0.0, progress / result.target_progress)) if result.target_progress > 0 else math.nan,
-        "lap_time_s": lap_time,
-        "mean_speed_mps": progress / duration if duration > 0 else math.nan,
-        "heading_error_rms_rad": float(np.sqrt(np.mean(result.heading_errors**2))),
-        "u_rms": float(np.sqrt(np.nanmean(result.inputs**2))) if np.isfinite(result.inputs).any() else math.nan,
-        "saturated_steps": int(np.sum(result.saturated)),
-        "singular_steps": int(np.sum(result.singular)),
-        "max_lateral_slip_mps": float(np.max(result.max_slip)),
-        "steps_per_s": len(t) / result.wall_time if result.wall_time > 0 else math.nan,
-    }
+    accumulator = MetricsAccumulator(tolerance=tolerance)
+    accumulator.add(result)
+    return accumulator.finish(result)
+
+
+class MetricsAccumulator:
+    """:func:`metrics` of a run whose rows arrive in consecutive chunks (Results of a chunk each,
+    as :func:`tflsim.simulation.simulate` hands them to ``on_chunk``), in constant memory.
+
+    Args:
+      tolerance: cross-track error (m) that counts as converged.
+    """
+
+    def __init__(self, *, tolerance: float = 0.05) -> None:
+        self.tolerance = tolerance
+        self.rows = 0
+        self.sums = dict.fromkeys(("e2", "abs_e", "heading2", "u2", "u_count", "saturated", "singular"), 0.0)
+        self.e_max = -math.inf
+        self.max_slip = -math.inf
+        self.ever_above = False  # some |e| >= tolerance
+        self.pending = False  # the latest row was above: no row has converged after it yet
+        self.t_after = 0.0  # time of the first row after the latest one above
+        self.after = [0.0, 0, -math.inf]  # sum e^2, rows, max |e| since then
+        self.lap_time = math.nan
+        self.last_t = 0.0
+        self.last_e = math.nan
+        self.last_progress = 0.0
+
+    def add(self, chunk: Result) -> None:
+        """Take the next rows (a :class:`Result` of consecutive rows)."""
+        t, e = chunk.times, chunk.errors
+        if len(t) == 0:
+            return
+        above = np.abs(e) >= self.tolerance
+        hits = np.flatnonzero(above)
+        if len(hits):
+            self.ever_above = True
+            last = hits[-1]
+            self.pending = last == len(e) - 1
+            if not self.pending:
+                self.t_after = float(t[last + 1])
+            tail = e[last + 1 :]
+            self.after = [float(np.sum(tail**2)), len(tail), float(np.max(np.abs(tail), initial=-math.inf))]
+        else:
+            if self.pending:
+                self.pending, self.t_after = False, float(t[0])
+            self.after[0] += float(np.sum(e**2))
+            self.after[1] += len(e)
+            self.after[2] = max(self.after[2], float(np.max(np.abs(e))))
+        sums = self.sums
+        sums["e2"] += float(np.sum(e**2))
+        sums["abs_e"] += float(np.sum(np.abs(e)))
+        sums["heading2"] += float(np.sum(chunk.heading_errors**2))
+        finite = np.isfinite(chunk.inputs)
+        sums["u2"] += float(np.sum(chunk.inputs[finite] ** 2))
+        sums["u_count"] += int(np.sum(finite))
+        sums["saturated"] += int(np.sum(chunk.saturated))
+        sums["singular"] += int(np.sum(chunk.singular))
+        self.e_max = max(self.e_max, float(np.max(np.abs(e))))
+        self.max_slip = max(self.max_slip, float(np.max(chunk.max_slip)))
+        if chunk.path_closed and math.isnan(self.lap_time) and chunk.progress[-1] >= chunk.path_length:
+            self.lap_time = float(t[np.argmax(chunk.progress >= chunk.path_length)])
+        self.rows += len(t)
+        self.last_t, self.last_e, self.last_progress = float(t[-1]), float(e[-1]), float(chunk.progress[-1])
+
+    def finish(self, run: Result) -> dict[str, float]:
+        """The metrics, with the run's outcome and sizes from ``run`` (any Result of it: its last chunk)."""
+        n, sums = self.rows, self.sums
+        # Never above: converged from the start; above at the last row: never converged.
+        t_conv = (math.nan if self.pending else self.t_after) if self.ever_above else 0.0
+        converged = math.isfinite(t_conv) and self.after[1] > 0
+        progress = self.last_progress
+        lap_time = self.lap_time if run.path_closed and progress >= run.path_length else math.nan
+        return {
+            "e_rms_m": math.sqrt(sums["e2"] / n),
+            "e_mean_m": sums["abs_e"] / n,
+            "e_max_m": self.e_max,
+            "e_rms_converged_m": math.sqrt(self.after[0] / self.after[1]) if converged else math.nan,
+            "e_max_converged_m": self.after[2] if converged else math.nan,
+            "t_converge_s": t_conv,
+            "final_error_m": self.last_e,
+            "invariance_error_m": self.e_max if run.started_on_path else math.nan,
+            "progress_m": progress,
+            "completion": min(1.0, max(0.0, progress / run.target_progress)) if run.target_progress > 0 else math.nan,
+            "lap_time_s": lap_time,
+            "mean_speed_mps": progress / self.last_t if self.last_t > 0 else math.nan,
+            "heading_error_rms_rad": math.sqrt(sums["heading2"] / n),
+            "u_rms": math.sqrt(sums["u2"] / sums["u_count"]) if sums["u_count"] else math.nan,
+            "saturated_steps": int(sums["saturated"]),
+            "singular_steps": int(sums["singular"]),
+            "max_lateral_slip_mps": self.max_slip,
+            "steps_per_s": n / run.wall_time if run.wall_time > 0 else math.nan,
+        }

@@ -25,6 +25,7 @@ outcome and sizes are recording properties, so :func:`read_recording` rebuilds t
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import uuid
@@ -98,41 +99,168 @@ def blueprint(bounds: np.ndarray) -> rrb.Blueprint:
     )
 
 
-def _pose_rows(times: np.ndarray, period: float) -> np.ndarray:
-    """Indices of the samples drawn in the top view: about one per ``period`` s, and the last."""
-    if len(times) < 2 or period <= 0:
-        return np.arange(len(times))
-    stride = max(1, round(period / float(times[1] - times[0])))
-    rows = np.arange(0, len(times), stride)
-    return rows if rows[-1] == len(times) - 1 else np.r_[rows, len(times) - 1]
+class RecordingWriter:
+    """A recording written as the run goes: :meth:`add` sends each chunk of rows (a :class:`Result` of
+    consecutive rows), :meth:`close` the outcome last; memory stays flat however long the run.
 
+    The file is written under a temporary name and renamed by :meth:`close`; a writer left
+    unclosed (an interrupted run) leaves nothing under the final name. Use it as a context
+    manager, or call :meth:`abort` on failure.
 
-def _send_top_view(rec: rr.RecordingStream, result: Result, vehicle: Vehicle, rows: np.ndarray) -> None:
-    times = rr.TimeColumn(TIMELINE, duration=result.times[rows])
-    outlines = vehicle_outlines(VehiclePhysics.build(vehicle), result.states[rows])
-    strips = [outline[k] for k in range(len(rows)) for outline in outlines]
-    rr.send_columns(
-        "world/vehicle",
-        indexes=[times],
-        columns=rr.LineStrips3D.columns(strips=[_flat(s) for s in strips]).partition(
-            lengths=[len(outlines)] * len(rows)
-        ),
-        recording=rec,
-    )
-    points = result.output_points[rows]
-    rr.send_columns(
-        "world/output", indexes=[times], columns=rr.Points3D.columns(positions=_flat(points)), recording=rec
-    )
-    # Each trail segment grows row by row, then stays (latest-at): scrubbing back shows the trail so far.
-    for segment, first in enumerate(range(0, len(rows), _TRAIL_SEGMENT)):
-        last = min(first + _TRAIL_SEGMENT, len(rows) - 1)
-        pieces = [points[max(first - 1, 0) : k + 1] for k in range(first, last + 1)]
-        rr.send_columns(
-            f"world/trail/{segment}",
-            indexes=[rr.TimeColumn(TIMELINE, duration=result.times[rows[first : last + 1]])],
-            columns=rr.LineStrips3D.columns(strips=[_flat(p) for p in pieces]).partition(lengths=[1] * len(pieces)),
-            recording=rec,
-        )
+    Args:
+      path: the path followed. out: the ``.rrd`` to write. vehicle: the vehicle (for its outline).
+      properties: run metadata shown in the viewer; values are stored as text.
+      pose_period: s between the vehicle outlines drawn in the top view (the plots keep every row).
+
+    Raises:
+      OSError: the output directory is missing or not writable (nothing is left behind).
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        out: str | os.PathLike[str],
+        *,
+        vehicle: Vehicle,
+        properties: Mapping[str, object],
+        pose_period: float = 0.05,
+    ) -> None:
+        self.out, self.vehicle, self.properties, self.pose_period = out, vehicle, properties, pose_period
+        self._atomic = atomic_output(out)
+        temporary = self._atomic.__enter__()
+        self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
+        polyline = path.polyline()
+        self.rec.save(str(temporary), default_blueprint=blueprint(np.array([polyline.min(0), polyline.max(0)])))
+        self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self.rec.log("world/path", rr.LineStrips3D([_flat(polyline)], colors=[[90, 90, 90]]), static=True)
+        self._physics = VehiclePhysics.build(vehicle)
+        self.rows = 0
+        self._stride = 0  # rows between poses, from the first chunk's time step
+        self._trail: list[tuple[float, np.ndarray]] = []  # pose samples of the trail segment being drawn
+        self._segment = 0
+        self._last: Result | None = None  # the latest chunk (its last row is the run's so far)
+        self._last_pose = -1
+
+    def add(self, chunk: Result) -> None:
+        """Send the next rows."""
+        count = len(chunk.times)
+        if count == 0:
+            return
+        rec, times = self.rec, rr.TimeColumn(TIMELINE, duration=chunk.times)
+        if not self._stride:
+            step = float(chunk.times[1] - chunk.times[0]) if count > 1 else 0.0
+            self._stride = max(1, round(self.pose_period / step)) if step > 0 and self.pose_period > 0 else 1
+            width = chunk.xi.shape[1]
+            if width:
+                rec.log(TRANSVERSE, rr.SeriesLines(names=[f"xi_{i + 1}" for i in range(width)]), static=True)
+        poses = np.flatnonzero((self.rows + np.arange(count)) % self._stride == 0)
+        self._send_poses(chunk, poses)
+        for field, entity in PLOTS.items():
+            values = getattr(chunk, field).astype(float)
+            rr.send_columns(entity, indexes=[times], columns=rr.Scalars.columns(scalars=values), recording=rec)
+        width = chunk.xi.shape[1]
+        if width:
+            columns = rr.Scalars.columns(scalars=chunk.xi.reshape(-1)).partition(lengths=[width] * count)
+            rr.send_columns(TRANSVERSE, indexes=[times], columns=columns, recording=rec)
+        self._names, packed = _packed_columns(chunk, self.vehicle)
+        columns = rr.Scalars.columns(scalars=packed.reshape(-1)).partition(lengths=[packed.shape[1]] * count)
+        rr.send_columns(COLUMNS, indexes=[times], columns=columns, recording=rec)
+        self._last = chunk
+        self.rows += count
+
+    def _send_poses(self, chunk: Result, rows: np.ndarray, *, final: bool = False) -> None:
+        """Vehicle outlines and the output point at ``rows`` of ``chunk``; the trail, in segments that
+        each grow pose by pose and then stay (latest-at: scrubbing back shows the trail so far)."""
+        if len(rows) == 0 and not final:
+            return
+        rec = self.rec
+        if len(rows):
+            times = rr.TimeColumn(TIMELINE, duration=chunk.times[rows])
+            outlines = vehicle_outlines(self._physics, chunk.states[rows])
+            strips = [outline[k] for k in range(len(rows)) for outline in outlines]
+            rr.send_columns(
+                "world/vehicle",
+                indexes=[times],
+                columns=rr.LineStrips3D.columns(strips=[_flat(s) for s in strips]).partition(
+                    lengths=[len(outlines)] * len(rows)
+                ),
+                recording=rec,
+            )
+            rr.send_columns(
+                "world/output",
+                indexes=[times],
+                columns=rr.Points3D.columns(positions=_flat(chunk.output_points[rows])),
+                recording=rec,
+            )
+        self._trail += [(float(chunk.times[k]), chunk.output_points[k]) for k in rows]
+        # Segment g draws poses [g S, g S + S], each from the pose before its first.
+        while len(self._trail) > _TRAIL_SEGMENT + (1 if self._segment else 0) or (final and self._trail):
+            start = 1 if self._segment else 0  # the buffer's first sample is the one before the segment
+            stop = min(len(self._trail), start + _TRAIL_SEGMENT + 1)
+            if final and stop <= start:
+                break
+            points = np.array([p for _, p in self._trail])
+            pieces = [points[: k + 1] for k in range(start, stop)]
+            rr.send_columns(
+                f"world/trail/{self._segment}",
+                indexes=[rr.TimeColumn(TIMELINE, duration=[t for t, _ in self._trail[start:stop]])],
+                columns=rr.LineStrips3D.columns(strips=[_flat(p) for p in pieces]).partition(lengths=[1] * len(pieces)),
+                recording=rec,
+            )
+            self._segment += 1
+            self._trail = self._trail[stop - 2 :] if stop - start == _TRAIL_SEGMENT + 1 else []
+            if final and not self._trail:
+                break
+
+    def close(self, run: Result) -> FilePath:
+        """Write the outcome (from ``run``, any Result of the run, e.g. its last chunk) and move the
+        file to its final name; returns that name."""
+        try:
+            last = self._last
+            if last is not None and (self.rows - 1) % self._stride != 0:
+                self._send_poses(last, np.array([len(last.times) - 1]), final=True)
+            else:
+                self._send_poses(last, np.zeros(0, dtype=int), final=True)
+            outcome = {
+                "format": FORMAT_VERSION,
+                "rows": self.rows,
+                "columns": getattr(self, "_names", []),
+                "xi_width": run.xi.shape[1],
+                "n": run.states.shape[1],
+                "target_progress": run.target_progress,
+                "path_length": run.path_length,
+                "path_closed": run.path_closed,
+                "started_on_path": run.started_on_path,
+                "status": run.status,
+                "reason": run.reason,
+                "wall_time": run.wall_time,
+            }
+            if self.properties:
+                self.rec.send_property("run", rr.AnyValues(**{k: str(v) for k, v in self.properties.items()}))
+            # Last, after everything else is on disk, so a file cut short lacks it and is refused.
+            self.rec.flush()
+            self.rec.send_property("tflsim", rr.AnyValues(format=FORMAT_VERSION, result=json.dumps(outcome)))
+            self.rec.flush()
+        except BaseException:
+            self.abort()
+            raise
+        self.rec.disconnect()
+        self._atomic.__exit__(None, None, None)
+        return FilePath(self.out)
+
+    def abort(self) -> None:
+        """Drop the temporary file; nothing is left under the final name."""
+        self.rec.disconnect()  # the stream lets go of the temporary file
+        error = RuntimeError("recording aborted")
+        with contextlib.suppress(RuntimeError):
+            self._atomic.__exit__(type(error), error, None)
+
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(self, kind, error, trace) -> None:
+        if kind is not None:
+            self.abort()
 
 
 def _packed_columns(result: Result, vehicle: Vehicle) -> tuple[list[str], np.ndarray]:
@@ -152,62 +280,15 @@ def write_recording(
     properties: Mapping[str, object],
     pose_period: float = 0.05,
 ) -> FilePath:
-    """Write ``result`` of ``vehicle`` on ``path`` to ``out`` (``.rrd``); returns the final path.
-
-    Args:
-      properties: run metadata shown in the viewer (vehicle, path, controller, gains, ...); values
-        are stored as text.
-      pose_period: s between the vehicle outlines drawn in the top view (the plots keep every step).
+    """Write ``result`` of ``vehicle`` on ``path`` to ``out`` (``.rrd``); returns the final path
+    (:class:`RecordingWriter` with the whole run as one chunk; the arguments are its).
 
     Raises:
       OSError: the output directory is missing or not writable (nothing is left behind).
     """
-    with atomic_output(out) as temporary:
-        rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
-        try:
-            polyline = path.polyline()
-            rec.save(str(temporary), default_blueprint=blueprint(np.array([polyline.min(0), polyline.max(0)])))
-            rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-            rec.log("world/path", rr.LineStrips3D([_flat(polyline)], colors=[[90, 90, 90]]), static=True)
-            _send_top_view(rec, result, vehicle, _pose_rows(result.times, pose_period))
-            times = rr.TimeColumn(TIMELINE, duration=result.times)
-            for field, entity in PLOTS.items():
-                values = getattr(result, field).astype(float)
-                rr.send_columns(entity, indexes=[times], columns=rr.Scalars.columns(scalars=values), recording=rec)
-            width = result.xi.shape[1]
-            if width:
-                names = [f"xi_{i + 1}" for i in range(width)]
-                rec.log(TRANSVERSE, rr.SeriesLines(names=names), static=True)
-                columns = rr.Scalars.columns(scalars=result.xi.reshape(-1)).partition(
-                    lengths=[width] * len(result.times)
-                )
-                rr.send_columns(TRANSVERSE, indexes=[times], columns=columns, recording=rec)
-            names, packed = _packed_columns(result, vehicle)
-            columns = rr.Scalars.columns(scalars=packed.reshape(-1)).partition(lengths=[packed.shape[1]] * len(packed))
-            rr.send_columns(COLUMNS, indexes=[times], columns=columns, recording=rec)
-            outcome = {
-                "format": FORMAT_VERSION,
-                "rows": len(result.times),
-                "columns": names,
-                "xi_width": width,
-                "n": result.states.shape[1],
-                "target_progress": result.target_progress,
-                "path_length": result.path_length,
-                "path_closed": result.path_closed,
-                "started_on_path": result.started_on_path,
-                "status": result.status,
-                "reason": result.reason,
-                "wall_time": result.wall_time,
-            }
-            if properties:
-                rec.send_property("run", rr.AnyValues(**{k: str(v) for k, v in properties.items()}))
-            # Last, after everything else is on disk, so a file cut short lacks it and is refused.
-            rec.flush()
-            rec.send_property("tflsim", rr.AnyValues(format=FORMAT_VERSION, result=json.dumps(outcome)))
-            rec.flush()
-        finally:
-            rec.disconnect()  # also on an interruption: the stream lets go of the temporary file
-    return FilePath(out)
+    with RecordingWriter(path, out, vehicle=vehicle, properties=properties, pose_period=pose_period) as writer:
+        writer.add(result)
+        return writer.close(result)
 
 
 @dataclass(frozen=True)

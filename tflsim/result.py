@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,14 +55,22 @@ class Result:
     wall_time: float
 
 
-def motion_series(times: np.ndarray, points: np.ndarray, tangents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def motion_series(
+    times: np.ndarray, points: np.ndarray, tangents: np.ndarray, *, previous: tuple[float, np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Speed (k,) m/s and heading error (k,) rad of a point's motion from its samples.
 
     Args:
       times: (k,) s. points: (k, 2) m. tangents: (k, 2) unit path tangents at the points' projections.
+      previous: (time, point) of the sample before these (a run's earlier chunk), if any.
 
-    Each sample uses the motion from the previous one (the first, the motion to the second).
+    Each sample uses the motion from the previous one (a run's first, the motion to the second).
     """
+    if previous is not None:
+        times = np.r_[previous[0], times]
+        points = np.vstack([previous[1], points])
+        speeds, headings = motion_series(times, points, np.vstack([tangents[:1], tangents]))
+        return speeds[1:], headings[1:]
     if len(times) < 2:
         return np.zeros(len(times)), np.zeros(len(times))
     motion = np.diff(points, axis=0)
@@ -84,13 +93,21 @@ class RowLog:
 
     CHUNK = 4096
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, *, on_chunk: Callable[[np.ndarray], None] | None = None, keep: bool = True) -> None:
+        """Args:
+        on_chunk: called with each full chunk of rows (CHUNK, columns), and by :meth:`flush` with
+          the last, partial one: a run streamed as it goes.
+        keep: keep the rows (else only the chunk being filled: memory stays flat).
+        """
         self.n = n
         self._chunks: list[np.ndarray] = []
         self._used = 0
         self._width: int | None = None
+        self.on_chunk, self.keep = on_chunk, keep
+        self._flushed = 0  # rows of the current chunk already handed to on_chunk
 
     def __len__(self) -> int:
+        """Rows kept."""
         return max(0, (len(self._chunks) - 1) * self.CHUNK + self._used) if self._chunks else 0
 
     def append(self, t, x, u, error, progress, saturated, singular, slip, y, s, xi) -> None:
@@ -98,8 +115,12 @@ class RowLog:
         if self._width is None:
             self._width = len(xi)
         if not self._chunks or self._used == self.CHUNK:
+            if self._chunks:
+                self.flush()
+                if not self.keep:
+                    self._chunks.clear()
             self._chunks.append(np.full((self.CHUNK, 10 + self.n + self._width), np.nan))
-            self._used = 0
+            self._used, self._flushed = 0, 0
         row = self._chunks[-1][self._used]
         row[:8] = (t, u, error, progress, saturated, singular, slip, s)
         row[8 : 8 + self.n] = x
@@ -107,6 +128,12 @@ class RowLog:
         width = min(len(xi), self._width)
         row[10 + self.n : 10 + self.n + width] = xi[:width]
         self._used += 1
+
+    def flush(self) -> None:
+        """Hand the rows not yet handed to ``on_chunk`` (of the chunk being filled) to it."""
+        if self.on_chunk is not None and self._chunks and self._used > self._flushed:
+            self.on_chunk(self._chunks[-1][self._flushed : self._used])
+            self._flushed = self._used
 
     @classmethod
     def from_table(cls, n: int, table: np.ndarray) -> RowLog:
@@ -132,9 +159,11 @@ def build_result(
     reason: str,
     wall_time: float,
     extra_row: tuple | None = None,
+    previous: tuple[float, np.ndarray] | None = None,
 ) -> Result:
     """A :class:`Result` from a run's :class:`RowLog` (and one more row, e.g. an episode's current
-    state); the motion series come from the output points."""
+    state); the motion series come from the output points (``previous``: the (time, output point)
+    of the row before, when the log is a later chunk of a run)."""
     table = log.table()
     if extra_row is not None:
         extra = RowLog(log.n)
@@ -145,7 +174,7 @@ def build_result(
     times, path_s = table[:, 0], table[:, 7]
     points = table[:, 8 + n : 10 + n]
     tangents = path.frenet(np.mod(path_s, path.length) if path.closed else path_s)["T"].reshape(-1, 2)
-    speeds, heading_errors = motion_series(times, points, tangents)
+    speeds, heading_errors = motion_series(times, points, tangents, previous=previous)
     return Result(
         times=times,
         states=table[:, 8 : 8 + n],
@@ -200,3 +229,33 @@ class BatchResult:
     def vehicle_steps_per_s(self) -> float:
         """Vehicle control steps per wall-clock second."""
         return self.control_steps / self.wall_time if self.wall_time > 0 else math.nan
+
+
+class ChunkStream:
+    """Turns a run's consecutive row tables into :class:`Result` chunks for a consumer (a
+    :class:`~tflsim.recording.RecordingWriter`, a :class:`~tflsim.metrics.MetricsAccumulator`),
+    carrying the motion series across chunk boundaries."""
+
+    def __init__(
+        self, n: int, path: Path, on_chunk: Callable[[Result], None], *, target_progress: float, started_on_path: bool
+    ) -> None:
+        self.n, self.path, self.on_chunk = n, path, on_chunk
+        self.target_progress, self.started_on_path = target_progress, started_on_path
+        self._previous: tuple[float, np.ndarray] | None = None
+
+    def __call__(self, table: np.ndarray) -> None:
+        """Hand rows ``table`` (k, columns) on as a Result chunk (status ``"running"``)."""
+        if len(table) == 0:
+            return
+        chunk = build_result(
+            RowLog.from_table(self.n, table),
+            self.path,
+            target_progress=self.target_progress,
+            started_on_path=self.started_on_path,
+            status="running",
+            reason="",
+            wall_time=math.nan,
+            previous=self._previous,
+        )
+        self._previous = (float(chunk.times[-1]), chunk.output_points[-1].copy())
+        self.on_chunk(chunk)

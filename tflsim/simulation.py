@@ -20,7 +20,7 @@ import numpy as np
 from controllers import Controller
 from models import PhysicsOptions, Vehicle
 from paths import Path
-from tflsim.result import Result, build_result
+from tflsim.result import ChunkStream, Result, RowLog, build_result
 from tflsim.rollout import Rollout
 from tflsim.scenarios import get_scenario
 from tflsim.simulation_compiled import compiled_loop_applies
@@ -115,12 +115,18 @@ def simulate(
     initial: InitialCondition = InitialCondition(),
     options: SimulationOptions = SimulationOptions(),
     on_progress: Callable[[float], None] | None = None,
+    on_chunk: Callable[[Result], None] | None = None,
+    keep_rows: bool = True,
 ) -> Result:
     """Run ``controller`` on ``vehicle`` along ``path`` (see the module docstring).
 
     Args:
       on_progress: called now and then with the fraction of the run done, in [0, 1]
         (for a progress bar; the simulation itself does no I/O).
+      on_chunk: called with the rows as they are made, in consecutive chunks (Results with status
+        ``"running"``), e.g. a :class:`~tflsim.recording.RecordingWriter`'s ``add``.
+      keep_rows: ``False``: the returned Result holds only the last chunk's rows (memory stays flat
+        however long the run; stream the rest through ``on_chunk``).
 
     Raises:
       ValueError: an unknown backend, or a start outside the path's tube.
@@ -154,6 +160,8 @@ def simulate(
                 started_on_path=initial.on_path,
                 max_slip_ratio=options.max_slip_ratio,
                 on_progress=on_progress,
+                on_chunk=on_chunk,
+                keep_rows=keep_rows,
             )
     rollout = Rollout(
         vehicle,
@@ -172,6 +180,10 @@ def simulate(
     else:
         duration = (options.laps if path.closed else 1.0) * path.length / rollout.speed * 1.5
     target = options.laps * path.length if path.closed else rollout.target_progress
+    stream = None
+    if on_chunk is not None:
+        stream = ChunkStream(vehicle.n, path, on_chunk, target_progress=target, started_on_path=initial.on_path)
+    rollout.log = RowLog(vehicle.n, on_chunk=stream, keep=keep_rows)
     controller.reset()
     status, reason = "ok", ""
     start = time.perf_counter()
@@ -205,6 +217,7 @@ def simulate(
             status = "failed"
             break
     wall = time.perf_counter() - start
+    rollout.log.flush()
     if on_progress is not None:
         on_progress(1.0)
     return build_result(

@@ -19,7 +19,7 @@ from models import PhysicsOptions, Vehicle
 from paths import Path
 from paths.analytic import Circle, Sine
 from paths.polynomial import PolynomialPath
-from tflsim.result import Result, RowLog, build_result
+from tflsim.result import ChunkStream, Result, RowLog, build_result
 
 #: Rows per call of the compiled loop: between calls the progress callback runs.
 CHUNK_ROWS = 1 << 14
@@ -51,12 +51,15 @@ def simulate_compiled(
     started_on_path: bool,
     max_slip_ratio: float,
     on_progress: Callable[[float], None] | None,
+    on_chunk: Callable[[Result], None] | None = None,
+    keep_rows: bool = True,
 ) -> Result:
     """One run of ``controller`` from state ``x0`` (n,) (see :func:`tflsim.simulation.simulate`).
 
     Args:
       k_end: the step of the last row (the duration's). laps: laps that complete a closed path (0: none).
       target: progress that completes the run, m (for the progress callback).
+      on_chunk, keep_rows: as :func:`tflsim.simulation.simulate`'s.
     """
     from tflsim.compiled_run import CompiledRun, fleet_plant, site_plant  # imports numba
 
@@ -80,6 +83,9 @@ def simulate_compiled(
         laps=laps,
     )
     run.compile()
+    stream = None
+    if on_chunk is not None:
+        stream = ChunkStream(vehicle.n, path, on_chunk, target_progress=target, started_on_path=started_on_path)
     blocks, k = [], 0
     start = time.perf_counter()
     while k <= k_end:
@@ -87,13 +93,16 @@ def simulate_compiled(
             on_progress(min(1.0, max(k * period / duration, run.progress[0] / target if target > 0 else 0.0)))
         rows = np.full((CHUNK_ROWS, 1, run.width), np.nan)
         k_next = run.advance(k, rows, k)
-        blocks.append(rows[: min(k_next, k_end + 1) - k, 0])
+        block = rows[: min(k_next, k_end + 1) - k, 0]
+        block = block[~np.isnan(block[:, 0])]  # steps after the run stopped wrote no row
+        if stream is not None:
+            stream(block)
+        blocks = [*blocks, block] if keep_rows else [block]
         k = k_next
     wall = time.perf_counter() - start
     if on_progress is not None:
         on_progress(1.0)
     table = np.concatenate(blocks)
-    table = table[~np.isnan(table[:, 0])]  # steps after the run stopped wrote no row
     status, reason = run.reason(0)
     return build_result(
         RowLog.from_table(vehicle.n, table),
