@@ -36,8 +36,8 @@ from models.fleet import Fleet
 from paths import get_path, spline_through
 from tflsim.fleet import simulate_fleet
 from tflsim.mujoco_c import mj_step_external
-from tflsim.recording import write_recording
-from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.recording import RecordingWriter
+from tflsim.simulation import InitialCondition, SimulationOptions, end_step, simulate
 
 
 @numba.njit(nogil=True)
@@ -60,23 +60,30 @@ def raw_step_us(physics: VehiclePhysics, steps: int = 20000) -> tuple[float, flo
 
 
 def one_vehicle() -> list[str]:
+    """TFL at every physics step with the recording streamed as `tflsim run` does it, against raw mj_step."""
     car, track = get_vehicle("car"), get_path("indy")
     physics = VehiclePhysics.build(car)
     raw, raw_c = raw_step_us(physics)
     dt = PhysicsOptions().timestep
     rows = []
-    for compiled in (True, False):
-        options = SimulationOptions(duration=5.0 if compiled else 2.0, control_period=dt, compiled=compiled)
+    for compiled, duration in ((True, 50.0), (True, 5.0), (False, 2.0)):
+        options = SimulationOptions(duration=duration, control_period=dt, compiled=compiled)
         simulate(car, track, make_controller("tfl", car, track), options=replace(options, duration=0.01))  # warm
-        start = time.perf_counter()
-        result = simulate(car, track, make_controller("tfl", car, track), options=options)
         with tempfile.TemporaryDirectory() as folder:
-            write_recording(result, track, f"{folder}/r.rrd", vehicle=car, properties={})
-        loop = (time.perf_counter() - start) / len(result.times) * 1e6
-        what = "compiled loop (the default for TFL)" if compiled else "Python loop (compiled=False)"
+            start = time.perf_counter()
+            with RecordingWriter(track, f"{folder}/r.rrd", vehicle=car, properties={}) as writer:
+                result = simulate(
+                    car, track, make_controller("tfl", car, track), options=options, on_chunk=writer.add,
+                    keep_rows=False,
+                )  # fmt: skip
+                writer.close(result)
+            total = time.perf_counter() - start
+        loop = total / (end_step(duration, dt) + 1) * 1e6
+        what = "compiled loop (the default)" if compiled else "Python loop (compiled=False)"
         rows.append(
-            f"| car on indy, TFL at every 0.5 ms physics step, recording on, {what} | {loop:.2f} us/step | "
-            f"raw mj_step {raw:.2f} us (Python loop), {raw_c:.2f} us (C loop) | {loop / raw:.2f}x (goal 2x) |"
+            f"| car on indy, TFL at every 0.5 ms physics step, recording streamed, {duration:g} s, {what} | "
+            f"{loop:.2f} us/step | raw mj_step {raw:.2f} us (Python loop), {raw_c:.2f} us (C loop) | "
+            f"{loop / raw:.2f}x (goal 2x) |"
         )
     return rows
 

@@ -80,7 +80,8 @@ def run(
     ``lap_target``: progress (m) that completes a closed path's run (0: none, the duration rules).
     Per vehicle i the arrays hold its projection (``u_path, seg, dist, at_end``), progress, output
     point ``y``, last slip, status and the step it stopped at; ``metrics[i]`` accumulates (sum e^2,
-    max |e|, rows, max slip, saturated rows). Row of step k: ``rows[ceil(k / every) - slot0, i]``.
+    max |e|, rows, max slip, saturated rows). Row of step k: ``rows[ceil(k / every) - slot0, i]``, in
+    :class:`tflsim.result.RowLog`'s columns and then the foot's unit tangent (2).
     Returns the next step to run (before ``k_stop`` when a vehicle needs the cold projection).
     """
     count, n = qadr.shape[0], P.shape[1]
@@ -146,6 +147,9 @@ def run(
                 row[8 + n], row[9 + n] = y[i, 0], y[i, 1]
                 for j in range(R):
                     row[10 + n + j] = out[j] if lawful else math.nan
+                # After RowLog's columns, the unit tangent at the foot (for the heading error).
+                row[10 + n + R] = jet[2] if lawful else math.nan
+                row[11 + n + R] = -jet[1] if lawful else math.nan
         if k == k_end:
             return k_end + 1
         for sub in range(substeps):

@@ -133,7 +133,7 @@ class CompiledRun:
         self.run = loop.closed_loop(vehicle.spec, relative_degree)
         law_info = loop.abstract_law(vehicle.spec, relative_degree)[0]
         self.r = law_info.relative_degree
-        self.width = 10 + vehicle.n + self.r
+        self.width = 12 + vehicle.n + self.r  # RowLog's columns, then the foot's unit tangent
         gains = np.array(check_hurwitz(thesis_gains(self.r) if gains is None else gains, relative_degree=self.r))
         lower, upper = vehicle.state_bounds()
         sm = plant.state_map

@@ -160,10 +160,12 @@ def build_result(
     wall_time: float,
     extra_row: tuple | None = None,
     previous: tuple[float, np.ndarray] | None = None,
+    tangents: np.ndarray | None = None,
 ) -> Result:
     """A :class:`Result` from a run's :class:`RowLog` (and one more row, e.g. an episode's current
     state); the motion series come from the output points (``previous``: the (time, output point)
-    of the row before, when the log is a later chunk of a run)."""
+    of the row before, when the log is a later chunk of a run; ``tangents``: (k, 2) the path's unit
+    tangents at the rows' closest points where known, NaN elsewhere)."""
     table = log.table()
     if extra_row is not None:
         extra = RowLog(log.n)
@@ -173,7 +175,11 @@ def build_result(
     n = log.n
     times, path_s = table[:, 0], table[:, 7]
     points = table[:, 8 + n : 10 + n]
-    tangents = path.frenet(np.mod(path_s, path.length) if path.closed else path_s)["T"].reshape(-1, 2)
+    known = np.zeros(len(times), dtype=bool) if tangents is None else np.isfinite(tangents[:, 0])
+    tangents = np.array(tangents, dtype=float) if tangents is not None else np.zeros((len(times), 2))
+    if not known.all():
+        s = path_s[~known]
+        tangents[~known] = path.frenet(np.mod(s, path.length) if path.closed else s)["T"].reshape(-1, 2)
     speeds, heading_errors = motion_series(times, points, tangents, previous=previous)
     return Result(
         times=times,
@@ -242,9 +248,12 @@ class ChunkStream:
         self.n, self.path, self.on_chunk = n, path, on_chunk
         self.target_progress, self.started_on_path = target_progress, started_on_path
         self._previous: tuple[float, np.ndarray] | None = None
+        #: (time, output point) of the row before the latest chunk.
+        self.previous_before_last: tuple[float, np.ndarray] | None = None
 
-    def __call__(self, table: np.ndarray) -> None:
-        """Hand rows ``table`` (k, columns) on as a Result chunk (status ``"running"``)."""
+    def __call__(self, table: np.ndarray, tangents: np.ndarray | None = None) -> None:
+        """Hand rows ``table`` (k, columns) on as a Result chunk (status ``"running"``); ``tangents``:
+        as :func:`build_result`'s."""
         if len(table) == 0:
             return
         chunk = build_result(
@@ -256,6 +265,8 @@ class ChunkStream:
             reason="",
             wall_time=math.nan,
             previous=self._previous,
+            tangents=tangents,
         )
+        self.previous_before_last = self._previous
         self._previous = (float(chunk.times[-1]), chunk.output_points[-1].copy())
         self.on_chunk(chunk)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -86,30 +87,40 @@ def simulate_compiled(
     stream = None
     if on_chunk is not None:
         stream = ChunkStream(vehicle.n, path, on_chunk, target_progress=target, started_on_path=started_on_path)
-    blocks, k = [], 0
+    blocks, k, pending = [], 0, None
+    columns = run.width - 2  # RowLog's; the loop adds the foot's tangent
     start = time.perf_counter()
-    while k <= k_end:
-        if on_progress is not None:
-            on_progress(min(1.0, max(k * period / duration, run.progress[0] / target if target > 0 else 0.0)))
-        rows = np.full((CHUNK_ROWS, 1, run.width), np.nan)
-        k_next = run.advance(k, rows, k)
-        block = rows[: min(k_next, k_end + 1) - k, 0]
-        block = block[~np.isnan(block[:, 0])]  # steps after the run stopped wrote no row
-        if stream is not None:
-            stream(block)
-        blocks = [*blocks, block] if keep_rows else [block]
-        k = k_next
-    wall = time.perf_counter() - start
+    # The consumer of each chunk (recording, metrics) runs on a thread beside the loop, which
+    # holds no GIL: on two cores the two overlap. One chunk in flight keeps the order and the memory.
+    with ThreadPoolExecutor(1) as consumer:
+        while k <= k_end:
+            if on_progress is not None:
+                on_progress(min(1.0, max(k * period / duration, run.progress[0] / target if target > 0 else 0.0)))
+            rows = np.full((CHUNK_ROWS, 1, run.width), np.nan)
+            k_next = run.advance(k, rows, k)
+            block = rows[: min(k_next, k_end + 1) - k, 0]
+            block = block[~np.isnan(block[:, 0])]  # steps after the run stopped wrote no row
+            if stream is not None:
+                if pending is not None:
+                    pending.result()
+                pending = consumer.submit(stream, block[:, :columns], block[:, columns:])
+            blocks = [*blocks, block] if keep_rows else [block]
+            k = k_next
+        wall = time.perf_counter() - start
+        if pending is not None:
+            pending.result()
     if on_progress is not None:
         on_progress(1.0)
     table = np.concatenate(blocks)
     status, reason = run.reason(0)
     return build_result(
-        RowLog.from_table(vehicle.n, table),
+        RowLog.from_table(vehicle.n, table[:, :columns]),
         path,
         target_progress=target,
         started_on_path=started_on_path,
         status=status,
         reason=reason,
         wall_time=wall,
+        previous=None if keep_rows or stream is None else stream.previous_before_last,
+        tangents=table[:, columns:],
     )
