@@ -147,20 +147,29 @@ def env_step() -> list[str]:
         f"| tflsim/Car-v0 step (1 ms: 2 physics steps) | {ours:.1f} us | InvertedPendulum-v5 {reference:.1f} us | "
         f"{reference / ours:.2f}x as fast (goal 3x) |"
     )
-    count = 1000
-    envs = gym.make_vec(
-        "tflsim/Car-v0", num_envs=count, vectorization_mode="vector_entry_point", path="indy", control_period=5e-4
-    )
-    envs.reset(seed=0)
-    actions = np.zeros((count, 1))
-    start = time.perf_counter()
-    for _ in range(200):
-        envs.step(actions)
-    rate = 200 * count / (time.perf_counter() - start)
-    rows.append(
-        f"| batched vector env, {count} cars, one physics step each | {rate / 1e6:.3f} M vehicle-steps/s | "
-        f"one env {1e6 / ours:.0f} steps/s | {rate * ours / 1e6:.0f}x one env's rate (goal: the many-vehicle rate) |"
-    )
+    for count in (1000, 10_000):
+        envs = gym.make_vec(
+            "tflsim/Car-v0",
+            num_envs=count,
+            vectorization_mode="vector_entry_point",
+            path="indy",
+            control_period=5e-4,
+            threads=2,
+        )
+        envs.reset(seed=0)
+        actions = np.zeros((count, 1))
+        envs.step(actions)  # compiles (or loads) outside the timing
+        steps = max(20, 200_000 // count)
+        start = time.perf_counter()
+        for _ in range(steps):
+            envs.step(actions)
+        rate = steps * count / (time.perf_counter() - start)
+        envs.close()
+        rows.append(
+            f"| batched vector env, {count} cars (a fleet, 2 threads), one physics step each | "
+            f"{rate / 1e6:.3f} M vehicle-steps/s | one env {1e6 / ours:.0f} steps/s | "
+            f"{rate * ours / 1e6:.0f}x one env's rate (goal: the many-vehicle rate) |"
+        )
     return rows
 
 
@@ -193,12 +202,22 @@ def bench_workers() -> list[str]:
 
 
 def _peak_rss_mb(command: list[str]) -> float:
-    """Peak resident memory (MB) of a child process running ``command``."""
+    """Peak resident memory (MB) of a child process running ``command``: its VmHWM, polled (the
+    child's own, from exec on; rusage would count the pages of this process it was forked from)."""
     child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _, status, usage = os.wait4(child.pid, 0)
-    if status != 0:
-        raise RuntimeError(f"{command} failed ({status})")
-    return usage.ru_maxrss / 1024  # kB on Linux
+    peak = 0.0
+    while child.poll() is None:
+        try:
+            with open(f"/proc/{child.pid}/status") as status:
+                for line in status:
+                    if line.startswith("VmHWM:"):
+                        peak = max(peak, int(line.split()[1]) / 1024)
+        except OSError:
+            pass
+        time.sleep(0.1)
+    if child.returncode != 0:
+        raise RuntimeError(f"{command} failed ({child.returncode})")
+    return peak
 
 
 def memory() -> list[str]:
@@ -218,9 +237,7 @@ def memory() -> list[str]:
                 f"| `tflsim run car indy --duration {seconds}` at 1 kHz, recording streamed | "
                 f"{peaks[seconds]:.0f} MB peak resident ({wall:.0f} s wall, {size:.0f} MB .rrd) | | |"
             )
-    rows.append(
-        f"| memory, 1 hour against 1 minute simulated | {peaks[3600] / peaks[60]:.2f}x | | goal: flat |"
-    )
+    rows.append(f"| memory, 1 hour against 1 minute simulated | {peaks[3600] / peaks[60]:.2f}x | | goal: flat |")
     return rows
 
 

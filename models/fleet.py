@@ -108,6 +108,7 @@ def fleet_spec(vehicle: Vehicle, count: int, *, options: PhysicsOptions, drawing
     dofs = [model.joint(source.joint(j).name).dofadr[0] for j in range(source.njnt)]
     gains = options.servo_rate / np.diag(inverse)[dofs]
     spec = _empty_spec(options)
+    spec.memory = max(1 << 22, count * (16 << 10))  # MuJoCo's arena: its own guess fails past ~5,000 copies
     for i in range(count):
         _add_copy(spec, source, "" if count == 1 else f"v{i}/", drawing, gains)
     return spec

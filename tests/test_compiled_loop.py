@@ -195,3 +195,15 @@ def test_the_generated_loop_is_cached_for_the_next_process(tmp_path):
     assert any("data saved" in line and run_cache in line for line in first.splitlines())
     assert any("data loaded" in line and run_cache in line for line in second.splitlines())
     assert not any("data saved" in line and run_cache in line for line in second.splitlines())
+
+
+def test_a_controller_built_for_other_parameters_runs_in_the_python_loop():
+    car, track = get_vehicle("car"), get_path("indy")
+    plant = get_vehicle("car", v=40.0)  # the law assumes 50 m/s; the car does 40 (a model-mismatch study)
+    options = SimulationOptions(duration=3.0)
+    auto = simulate(plant, track, TFLController(car, track), initial=InitialCondition(offset=1.0), options=options)
+    python = simulate(
+        plant, track, TFLController(car, track), initial=InitialCondition(offset=1.0),
+        options=dataclasses.replace(options, compiled=False),
+    )  # fmt: skip
+    assert np.array_equal(auto.states, python.states) and np.array_equal(auto.inputs, python.inputs, equal_nan=True)

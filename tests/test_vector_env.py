@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import tflsim  # noqa: F401  (registers the ids)
+from models import PhysicsOptions
 from tflsim.vector_env import PathFollowingVectorEnv
 
 
@@ -26,12 +27,13 @@ def test_observations_equal_the_single_envs():
         "offset": np.array([0.5, -0.3, 0.0]),
         "heading_offset": np.array([0.02, 0.0, -0.03]),
     }
-    envs = make(3, path="indy", control_period=1e-3, projection_iterations=3)
+    envs = make(3, path="indy", control_period=1e-3)
     batched, _ = envs.reset(seed=0, options=starts)
     actions = np.array([[0.02], [-0.01], [0.0]])
     singles = []
     for i in range(3):
-        env = gym.make("tflsim/Car-v0", path="indy", control_period=1e-3)
+        # The vector env's vehicles are a fleet's (joint servos): the single env on the same physics.
+        env = gym.make("tflsim/Car-v0", path="indy", control_period=1e-3, physics=PhysicsOptions(actuation="joint"))
         obs, _ = env.reset(seed=0, options={key: float(value[i]) for key, value in starts.items()})
         trace = [obs]
         for _ in range(40):
@@ -45,7 +47,7 @@ def test_observations_equal_the_single_envs():
         trace.append(batched)
     trace = np.array(trace)
     for i in range(3):
-        assert np.allclose(trace[:, i], singles[i], rtol=1e-6, atol=1e-9), i
+        assert np.allclose(trace[:, i], singles[i], rtol=1e-9, atol=1e-9), i
 
 
 def test_the_same_seed_gives_the_same_batch():
@@ -89,3 +91,16 @@ def test_bad_input_is_refused():
         envs.step(np.array([[np.nan], [0.0]]))
     with pytest.raises(ValueError, match="unknown"):
         envs.reset(options={"speed": [1, 2]})
+
+
+def test_threads_give_the_same_batch():
+    one, two = make(7, path="circle:radius=100"), make(7, path="circle:radius=100", threads=2)
+    a, _ = one.reset(seed=3)
+    b, _ = two.reset(seed=3)
+    assert np.array_equal(a, b)
+    for k in range(30):
+        actions = np.full((7, 1), 0.02 * np.sin(k))
+        a, ra, ta, _, _ = one.step(actions)
+        b, rb, tb, _, _ = two.step(actions)
+        assert np.array_equal(a, b) and np.array_equal(ra, rb) and np.array_equal(ta, tb)
+    two.close()

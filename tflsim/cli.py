@@ -114,12 +114,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         "tflsim": __version__,
     }
     # The rows stream to the recording and the metrics as they are made: memory stays flat.
+    from tflsim.recording import RecordingWriter
+
     accumulator = MetricsAccumulator()
     writer = None
-    if args.out:
-        from tflsim.recording import RecordingWriter
-
-        writer = RecordingWriter(path, args.out, vehicle=vehicle, properties=properties)
 
     def take(chunk: Result) -> None:
         accumulator.add(chunk)
@@ -128,6 +126,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     rrd = None
     try:
+        if args.out:
+            writer = RecordingWriter(path, args.out, vehicle=vehicle, properties=properties)
         label = f"{vehicle.name} on {path.name}"
         with _progress_bar(enabled=not args.json and sys.stderr.isatty(), label=label) as bar:
             result = simulate(

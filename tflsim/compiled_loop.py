@@ -32,14 +32,16 @@ import numpy as np
 from controllers.synthesis import abstract_law
 from models.codegen import scalar_source
 from models.spec import VehicleSpec
-from paths.compiled import distance_jet, newton, s_at
+from paths import compiled as paths_compiled
+from paths import projection
+from paths.compiled import distance_jet, eval2, newton, s_at
 from tflsim.atomic import write_text_atomic
 
 RUNNING, FINISHED, LEFT_TUBE, BACK_PAST_START, SINGULAR, NOT_FINITE, SLIPPED, WARNED, NEEDS_COLD = range(9)
 JOINT, SITE = 0, 1
 
 # Bound in each generated module (the vehicle's own functions and sizes); placeholders here.
-law = xdot = output = mj_step = None
+law = xdot = output = output_velocity = mj_step = None
 R = JET = 0
 
 
@@ -70,14 +72,14 @@ def saturate(numerator, gain, limit):
 
 
 def run(
-    mode, m, d, qpos, qvel, ctrl, act_vel, warnings, qadr, dadr, ctrl_ids, servo_targets, P, S, pos_states,
+    mode, m, d, qpos, qvel, qacc, ctrl, act_vel, warnings, qadr, dadr, ctrl_ids, servo_targets, P, S, pos_states,
     rate_states, rate_joints, path, params, gains, limit, lower, upper, tolerance, timestep, period, substeps,
     k0, k_stop, k_end, every, slot0, lap_target, open_target, slip_limit, u_path, dist, progress, s_last, seg,
     at_end, y, slip_now, status, stop_step, tg, metrics, rows,
 ):  # fmt: skip
     """Steps ``k0 .. k_stop - 1`` (the row of ``k_end`` is the last; no step after it) of every vehicle.
 
-    ``lap_target``: progress (m) that completes a closed path's run (0: none, the duration rules).
+    ``lap_target``: progress (m) that completes a closed path's run (negative: none, the duration rules).
     Per vehicle i the arrays hold its projection (``u_path, seg, dist, at_end``), progress, output
     point ``y``, last slip, status and the step it stopped at; ``metrics[i]`` accumulates (sum e^2,
     max |e|, rows, max slip, saturated rows). Row of step k: ``rows[ceil(k / every) - slot0, i]``, in
@@ -98,7 +100,7 @@ def run(
             e = dist[i]
             ui, raw, saturated, singular, ended, lawful = math.nan, math.nan, False, False, False, False
             if path.closed:
-                finished = lap_target > 0.0 and progress[i] >= lap_target - 1e-9
+                finished = lap_target >= 0.0 and progress[i] >= lap_target - 1e-9
             else:
                 finished = progress[i] >= open_target[i] - 1e-9 or (at_end[i] and s_last[i] >= path.length / 2)
             if finished:
@@ -177,6 +179,17 @@ def run(
         warned = False
         for w in range(len(warnings)):
             warned |= warnings[w] != 0
+        # One vehicle warns in SITE mode, as Rollout reads it; in a fleet a warning stops only the
+        # copies whose motion is not finite (all running ones when none is: it cannot be placed).
+        culprits = 0
+        if warned and mode == JOINT:
+            for i in range(count):
+                for j in range(qadr.shape[1]):
+                    if status[i] == RUNNING and not (
+                        math.isfinite(qacc[dadr[i, j]]) and math.isfinite(qvel[dadr[i, j]])
+                    ):
+                        culprits += 1
+                        break
         cold = False
         for i in range(count):
             if status[i] != RUNNING:
@@ -185,17 +198,26 @@ def run(
             finite = True
             for j in range(n):
                 finite &= math.isfinite(x[i, j])
-            slip = 0.0
-            if mode == SITE:
-                for j in range(len(servo_targets)):
-                    slip = max(slip, abs(act_vel[ctrl_ids[i, 1 + j]] - servo_targets[j]))
-            else:
-                for j in range(qadr.shape[1]):
-                    slip = max(slip, abs(qvel[dadr[i, j]] - tg[i, j]))
+            slip, slip_nan = 0.0, False
+            for j in range(len(servo_targets) if mode == SITE else qadr.shape[1]):
+                if mode == SITE:
+                    error = abs(act_vel[ctrl_ids[i, 1 + j]] - servo_targets[j])
+                else:
+                    error = abs(qvel[dadr[i, j]] - tg[i, j])
+                slip_nan |= math.isnan(error)
+                slip = max(slip, error)
+            if slip_nan:
+                slip = math.nan  # as numpy's max
             slip_now[i] = slip
             metrics[i, 3] = max(metrics[i, 3], slip)
-            if not finite or warned or slip > max(slip_limit[i], 1e-9):
-                status[i] = WARNED if warned else (NOT_FINITE if not finite else SLIPPED)
+            mine = warned
+            if warned and mode == JOINT and culprits > 0:
+                mine = False
+                for j in range(qadr.shape[1]):
+                    mine |= not (math.isfinite(qacc[dadr[i, j]]) and math.isfinite(qvel[dadr[i, j]]))
+            too_much_slip = slip > max(slip_limit[i], 1e-9)
+            if not finite or mine or too_much_slip:
+                status[i] = WARNED if mine else (SLIPPED if too_much_slip else NOT_FINITE)
                 stop_step[i] = k + 1
                 continue
             output(x[i], params, y[i])
@@ -218,6 +240,87 @@ def run(
         if not running:
             return k_end + 1
     return k_stop
+
+
+def env_advance(
+    m, d, qpos, qvel, ctrl, qadr, dadr, ctrl_ids, P, S, pos_states, rate_states, rate_joints, path, params,
+    timestep, substeps, u, active, u_path, seg, dist, at_end, y, progress, s_last, tg, x, cold,
+):  # fmt: skip
+    """One control period of a fleet under inputs ``u`` (N,) (the vector environment's step): the
+    servo targets from the twin (inactive vehicles come to rest), ``mj_step``, the states ``x``
+    (N, n), the output points, the warm projection and the progress of the active ones.
+    ``cold[i]``: vehicle i's warm start failed (the caller projects it cold)."""
+    count, n = qadr.shape[0], P.shape[1]
+    xd, uu = np.empty(n), np.empty(1)
+    for _ in range(substeps):
+        for i in range(count):
+            read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
+            if active[i]:
+                uu[0] = u[i]
+                xdot(x[i], params, uu, xd)
+                for j in range(qadr.shape[1]):
+                    acc = 0.0
+                    for a in range(n):
+                        acc += P[j, a] * xd[a]
+                    tg[i, j] = acc
+                for a in range(len(rate_states)):
+                    tg[i, rate_joints[a]] = x[i, rate_states[a]] + timestep * xd[rate_states[a]]
+            else:
+                tg[i, :] = 0.0
+            for j in range(qadr.shape[1]):
+                ctrl[ctrl_ids[i, j]] = tg[i, j]
+        mj_step(m, d)
+    for i in range(count):
+        read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
+        cold[i] = False
+        if not active[i]:
+            continue
+        output(x[i], params, y[i])
+        u_new, seg_new, d_new, end_new, converged = newton(path, y[i, 0], y[i, 1], u_path[i], seg[i])
+        if not (converged and not end_new and abs(d_new) < path.tube_radius):
+            cold[i] = True
+            continue
+        u_path[i], seg[i], dist[i], at_end[i] = u_new, seg_new, d_new, end_new
+        s = s_at(path, u_new)
+        ds = s - s_last[i]
+        if path.closed:
+            ds = (ds + path.length / 2) % path.length - path.length / 2
+        progress[i] += ds
+        s_last[i] = s
+
+
+def env_observe(x, path, params, u_path, seg, dist, y, previous, fresh, period, lookahead, curve_s, curve_k, obs):
+    """The observations (N, 3 + L + R) of :class:`tflsim.env.PathFollowingEnv` for states ``x`` (N, n):
+    cross-track error, heading error, speed (the output point's motion over the last period, or
+    its model velocity on a fresh start), the curvature at ``lookahead`` (L,) m ahead from the
+    table ``(curve_s, curve_k)``, and the transverse coordinates (non-finite ones as 0)."""
+    count = x.shape[0]
+    jet, out, velocity = np.empty(10), np.empty(R + 2), np.empty(2)
+    for i in range(count):
+        output_velocity(x[i], params, velocity)
+        _, _, dx, dy, _, _ = eval2(path, u_path[i], seg[i])
+        norm = math.hypot(dx, dy)
+        tx, ty = dx / norm, dy / norm
+        obs[i, 0] = dist[i]
+        obs[i, 1] = math.atan2(tx * velocity[1] - ty * velocity[0], tx * velocity[0] + ty * velocity[1])
+        if fresh[i]:
+            obs[i, 2] = math.hypot(velocity[0], velocity[1])
+        else:
+            obs[i, 2] = math.hypot(y[i, 0] - previous[i, 0], y[i, 1] - previous[i, 1]) / period
+        previous[i, 0], previous[i, 1] = y[i, 0], y[i, 1]
+        fresh[i] = False
+        s = s_at(path, u_path[i])
+        for a in range(len(lookahead)):
+            ahead = s + lookahead[a]
+            ahead = ahead % path.length if path.closed else min(max(ahead, 0.0), path.length)
+            # np.interp, by hand: numba's costs ~0.2 us a call here.
+            j = min(max(np.searchsorted(curve_s, ahead, side="right") - 1, 0), len(curve_s) - 2)
+            slope = (curve_k[j + 1] - curve_k[j]) / (curve_s[j + 1] - curve_s[j])
+            obs[i, 3 + a] = slope * (ahead - curve_s[j]) + curve_k[j]
+        distance_jet(path, u_path[i], seg[i], dist[i], jet)
+        law(x[i], params, jet[:JET], out)
+        for j in range(R):
+            obs[i, 3 + len(lookahead) + j] = out[j] if math.isfinite(out[j]) else 0.0
 
 
 def cache_folder() -> Path:
@@ -246,24 +349,33 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
     parts = [
         f"# Generated by tflsim.compiled_loop for the {spec.name} (relative degree {law_info.relative_degree}).",
         "import math\n\nimport numba\nimport numpy as np\n",
-        "from paths.compiled import distance_jet, newton, s_at",
-        "from tflsim.compiled_loop import (BACK_PAST_START, FINISHED, LEFT_TUBE, NEEDS_COLD, NOT_FINITE, RUNNING,",
-        "    SINGULAR, SITE, SLIPPED, WARNED, read_state, saturate)",
+        "from paths.compiled import distance_jet, eval2, newton, s_at",
+        "from tflsim.compiled_loop import (BACK_PAST_START, FINISHED, JOINT, LEFT_TUBE, NEEDS_COLD, NOT_FINITE,",
+        "    RUNNING, SINGULAR, SITE, SLIPPED, WARNED, read_state, saturate)",
         "from tflsim.mujoco_c import mj_step_external as mj_step\n",
         f"R = {law_info.relative_degree}\nJET = {len(law_info.args[2])}\n",
         jit + scalar_source("law", law_info.args, [*law_info.xi, law_info.drift, law_info.gain]),
         jit + scalar_source("xdot", (*args, [sym.u]), list(sym.f + sym.g * sym.u)),
         jit + scalar_source("output", args, list(sym.h)),
-        "@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(run),
+        jit + scalar_source("output_velocity", args, list(sym.h.jacobian(sym.x) * sym.f)),
+        *("@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(f) for f in (run, env_advance, env_observe)),
     ]
     return "\n".join(parts)
 
 
-@functools.cache
 def closed_loop(spec: VehicleSpec, relative_degree: int | None = None):
-    """:func:`run` for vehicles of ``spec``, from its generated module (written once, content-addressed)."""
+    """:func:`run` for vehicles of ``spec`` (see :func:`generated`)."""
+    return generated(spec, relative_degree).run
+
+
+@functools.cache
+def generated(spec: VehicleSpec, relative_degree: int | None = None):
+    """The generated module for ``spec`` (its :func:`run`, :func:`env_advance`, :func:`env_observe`),
+    written once to the cache folder, content-addressed, and imported."""
     source = loop_source(spec, relative_degree)
-    digest = hashlib.sha256((source + numba.__version__).encode()).hexdigest()[:16]
+    # The key covers what run inlines from other files too: numba's cache would not notice them.
+    inlined = "".join(inspect.getsource(m) for m in (sys.modules[__name__], paths_compiled, projection))
+    digest = hashlib.sha256((source + inlined + numba.__version__).encode()).hexdigest()[:16]
     name = f"tflsim_loop_{spec.name}_{digest}"
     file = cache_folder() / f"{name}.py"
     if not file.exists():
@@ -272,4 +384,4 @@ def closed_loop(spec: VehicleSpec, relative_degree: int | None = None):
     module = importlib.util.module_from_spec(module_spec)
     sys.modules[name] = module
     module_spec.loader.exec_module(module)
-    return module.run
+    return module

@@ -101,7 +101,7 @@ class CompiledRun:
       gains, relative_degree, tolerance: the law's (as :class:`controllers.tfl.TFLController`).
       period: control period, s; ``substeps`` physics steps each. k_end: the last row's step.
       every: a row every this many steps. max_slip_ratio: slip above this fraction of the speed diverges.
-      laps: on a closed path, the laps that complete the run (0: it runs to ``k_end``).
+      laps: on a closed path, the laps that complete the run (``None``: it runs to ``k_end``).
 
     Raises:
       ValueError: a start outside the path's tube.
@@ -123,12 +123,12 @@ class CompiledRun:
         k_end: int,
         every: int = 1,
         max_slip_ratio: float = 0.1,
-        laps: float = 0.0,
+        laps: float | None = None,
     ) -> None:
         self.vehicle, self.path, self.plant = vehicle, path, plant
         self.k_end, self.every, self.period, self.substeps = k_end, every, period, substeps
         self.laps = laps
-        self.lap_target = laps * path.length if path.closed else 0.0
+        self.lap_target = laps * path.length if path.closed and laps is not None else -1.0
         count = len(x0)
         self.run = loop.closed_loop(vehicle.spec, relative_degree)
         law_info = loop.abstract_law(vehicle.spec, relative_degree)[0]
@@ -187,7 +187,7 @@ class CompiledRun:
     def _call(self, k0: int, k_stop: int, rows: np.ndarray, slot0: int) -> int:
         p, (P, S, pos_states, rate_states, rate_joints, path, params, gains, lo, hi) = self.plant, self._constants
         return self.run(
-            p.mode, p.model._address, p.data._address, p.data.qpos, p.data.qvel, p.data.ctrl,
+            p.mode, p.model._address, p.data._address, p.data.qpos, p.data.qvel, p.data.qacc, p.data.ctrl,
             p.data.actuator_velocity, p.data.warning.number, p.qadr, p.dadr, p.ctrl_ids, p.servo_targets, P, S,
             pos_states, rate_states, rate_joints, path, params, gains, self.vehicle.input_limit, lo, hi,
             self.tolerance, p.model.opt.timestep, self.period, self.substeps, k0, k_stop, self.k_end, self.every,

@@ -96,13 +96,15 @@ class MetricsAccumulator:
         sums["singular"] += int(np.sum(chunk.singular))
         self.e_max = max(self.e_max, float(np.max(np.abs(e))))
         self.max_slip = max(self.max_slip, float(np.max(chunk.max_slip)))
-        if chunk.path_closed and math.isnan(self.lap_time) and chunk.progress[-1] >= chunk.path_length:
-            self.lap_time = float(t[np.argmax(chunk.progress >= chunk.path_length)])
+        lapped = chunk.progress >= chunk.path_length
+        if chunk.path_closed and math.isnan(self.lap_time) and lapped.any():
+            self.lap_time = float(t[np.argmax(lapped)])  # the first crossing, as metrics() takes it
         self.rows += len(t)
         self.last_t, self.last_e, self.last_progress = float(t[-1]), float(e[-1]), float(chunk.progress[-1])
 
     def finish(self, run: Result) -> dict[str, float]:
-        """The metrics, with the run's outcome and sizes from ``run`` (any Result of it: its last chunk)."""
+        """The metrics, with the outcome and wall time from ``run``: the Result :func:`simulate` returned
+        (with ``keep_rows=False``, its last chunk with the outcome)."""
         n, sums = self.rows, self.sums
         # Never above: converged from the start; above at the last row: never converged.
         t_conv = (math.nan if self.pending else self.t_after) if self.ever_above else 0.0

@@ -129,11 +129,16 @@ class RecordingWriter:
         self._atomic = atomic_output(out)
         temporary = self._atomic.__enter__()
         self.rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
-        polyline = path.polyline()
-        self.rec.save(str(temporary), default_blueprint=blueprint(np.array([polyline.min(0), polyline.max(0)])))
-        self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        self.rec.log("world/path", rr.LineStrips3D([_flat(polyline)], colors=[[90, 90, 90]]), static=True)
-        self._physics = VehiclePhysics.build(vehicle)
+        try:
+            polyline = path.polyline()
+            bounds = np.array([polyline.min(0), polyline.max(0)])
+            self.rec.save(str(temporary), default_blueprint=blueprint(bounds))
+            self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            self.rec.log("world/path", rr.LineStrips3D([_flat(polyline)], colors=[[90, 90, 90]]), static=True)
+            self._physics = VehiclePhysics.build(vehicle)
+        except BaseException:
+            self.abort()
+            raise
         self.rows = 0
         self._stride = 0  # rows between poses, from the first chunk's time step
         self._trail: list[tuple[float, np.ndarray]] = []  # pose samples of the trail segment being drawn
@@ -147,13 +152,18 @@ class RecordingWriter:
         if count == 0:
             return
         rec, times = self.rec, rr.TimeColumn(TIMELINE, duration=chunk.times)
-        if not self._stride:
-            step = float(chunk.times[1] - chunk.times[0]) if count > 1 else 0.0
-            self._stride = max(1, round(self.pose_period / step)) if step > 0 and self.pose_period > 0 else 1
+        if self.rows == 0:
             width = chunk.xi.shape[1]
             if width:
                 rec.log(TRANSVERSE, rr.SeriesLines(names=[f"xi_{i + 1}" for i in range(width)]), static=True)
-        poses = np.flatnonzero((self.rows + np.arange(count)) % self._stride == 0)
+        if not self._stride and (count > 1 or self.rows > 0):
+            # The time step from the first two rows, whichever chunks they came in.
+            step = float(chunk.times[1] - chunk.times[0]) if self.rows == 0 else float(chunk.times[0]) - self._t0
+            self._stride = max(1, round(self.pose_period / step)) if step > 0 and self.pose_period > 0 else 1
+        if self.rows == 0:
+            self._t0 = float(chunk.times[0])
+        stride = self._stride or 1  # a one-row first chunk: its row is a pose whatever the stride
+        poses = np.flatnonzero((self.rows + np.arange(count)) % stride == 0)
         self._send_poses(chunk, poses)
         for field, entity in PLOTS.items():
             values = getattr(chunk, field).astype(float)
@@ -213,11 +223,12 @@ class RecordingWriter:
                 break
 
     def close(self, run: Result) -> FilePath:
-        """Write the outcome (from ``run``, any Result of the run, e.g. its last chunk) and move the
-        file to its final name; returns that name."""
+        """Write the outcome (from ``run``: the Result :func:`~tflsim.simulation.simulate` returned;
+        with ``keep_rows=False``, its last chunk with the outcome) and move the file to its final
+        name; returns that name."""
         try:
             last = self._last
-            if last is not None and (self.rows - 1) % self._stride != 0:
+            if last is not None and (self.rows - 1) % (self._stride or 1) != 0:
                 self._send_poses(last, np.array([len(last.times) - 1]), final=True)
             else:
                 self._send_poses(last, np.zeros(0, dtype=int), final=True)

@@ -207,7 +207,7 @@ def build_result(
 
 @dataclass
 class BatchResult:
-    """N runs of the same duration (:func:`tflsim.fleet.simulate_fleet`, :func:`tflsim.batch.simulate_batch`);
+    """N runs of the same duration (:func:`tflsim.fleet.simulate_fleet`);
     rows every ``record_every`` control steps (the first at t = 0).
 
     Attributes:
@@ -250,12 +250,38 @@ class ChunkStream:
         self._previous: tuple[float, np.ndarray] | None = None
         #: (time, output point) of the row before the latest chunk.
         self.previous_before_last: tuple[float, np.ndarray] | None = None
+        self._held: tuple[np.ndarray, np.ndarray | None] | None = None
+
+    def close(self) -> None:
+        """Hand on a held one-row first chunk (a run of one row)."""
+        if self._held is not None:
+            table, tangents = self._held
+            self._held = None
+            self._send(table, tangents)
 
     def __call__(self, table: np.ndarray, tangents: np.ndarray | None = None) -> None:
         """Hand rows ``table`` (k, columns) on as a Result chunk (status ``"running"``); ``tangents``:
-        as :func:`build_result`'s."""
+        as :func:`build_result`'s. A run's first chunk of one row waits for the next (a first row's
+        motion is that to the second); :meth:`close` hands on what waits."""
         if len(table) == 0:
             return
+        if self._held is not None:
+            held, held_tangents = self._held
+            self._held = None
+            if tangents is not None or held_tangents is not None:
+                tangents = np.vstack(
+                    [
+                        held_tangents if held_tangents is not None else np.full((len(held), 2), np.nan),
+                        tangents if tangents is not None else np.full((len(table), 2), np.nan),
+                    ]
+                )
+            table = np.vstack([held, table])
+        if self._previous is None and len(table) == 1:
+            self._held = (table, tangents)
+            return
+        self._send(table, tangents)
+
+    def _send(self, table: np.ndarray, tangents: np.ndarray | None) -> None:
         chunk = build_result(
             RowLog.from_table(self.n, table),
             self.path,

@@ -92,7 +92,8 @@ class SimulationOptions:
       compiled: run TFL (distance function, no scenario, mujoco) in the compiled loop of
         :mod:`tflsim.compiled_loop`, which gives the Python loop's rows (to 1e-9) many times
         faster; ``None``: where it applies and the run has ``AUTO_COMPILED_STEPS`` control steps
-        or more (loading it takes about 0.5 s); ``False``: always the Python loop.
+        or more (loading it takes about 0.5 s); ``True``: wherever it applies (else Python);
+        ``False``: always the Python loop.
     """
 
     backend: str = "mujoco"
@@ -124,7 +125,9 @@ def simulate(
       on_progress: called now and then with the fraction of the run done, in [0, 1]
         (for a progress bar; the simulation itself does no I/O).
       on_chunk: called with the rows as they are made, in consecutive chunks (Results with status
-        ``"running"``), e.g. a :class:`~tflsim.recording.RecordingWriter`'s ``add``.
+        ``"running"``), e.g. a :class:`~tflsim.recording.RecordingWriter`'s ``add``. In the compiled
+        loop it runs on a worker thread beside the loop (one chunk at a time, in order); an error
+        it raises surfaces at the next chunk or at the end.
       keep_rows: ``False``: the returned Result holds only the last chunk's rows (memory stays flat
         however long the run; stream the rest through ``on_chunk``).
 
@@ -155,7 +158,7 @@ def simulate(
                 k_end=k_end,
                 period=period,
                 physics=options.physics,
-                laps=options.laps if options.duration is None else 0.0,
+                laps=options.laps if options.duration is None else None,
                 target=options.laps * path.length if path.closed else path.length - start.s,
                 started_on_path=initial.on_path,
                 max_slip_ratio=options.max_slip_ratio,
@@ -218,6 +221,8 @@ def simulate(
             break
     wall = time.perf_counter() - start
     rollout.log.flush()
+    if stream is not None:
+        stream.close()
     if on_progress is not None:
         on_progress(1.0)
     return build_result(
@@ -228,6 +233,7 @@ def simulate(
         status=status,
         reason=reason,
         wall_time=wall,
+        previous=None if keep_rows or stream is None else stream.previous_before_last,
     )
 
 

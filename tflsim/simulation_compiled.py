@@ -34,6 +34,10 @@ def compiled_loop_applies(vehicle: Vehicle, path: Path, controller: Controller, 
         and type(controller) is TFLController
         and controller.implicit_kind == "distance"
         and isinstance(path, (PolynomialPath, Circle, Sine))
+        # The compiled law is the simulated vehicle's: a controller built for other parameters
+        # (a model-mismatch study) or another path runs in Python.
+        and controller.vehicle == vehicle
+        and controller.path is path
     )
 
 
@@ -47,7 +51,7 @@ def simulate_compiled(
     k_end: int,
     period: float,
     physics: PhysicsOptions,
-    laps: float,
+    laps: float | None,
     target: float,
     started_on_path: bool,
     max_slip_ratio: float,
@@ -58,7 +62,7 @@ def simulate_compiled(
     """One run of ``controller`` from state ``x0`` (n,) (see :func:`tflsim.simulation.simulate`).
 
     Args:
-      k_end: the step of the last row (the duration's). laps: laps that complete a closed path (0: none).
+      k_end: the step of the last row (the duration's). laps: laps that complete a closed path (None: none).
       target: progress that completes the run, m (for the progress callback).
       on_chunk, keep_rows: as :func:`tflsim.simulation.simulate`'s.
     """
@@ -109,6 +113,8 @@ def simulate_compiled(
         wall = time.perf_counter() - start
         if pending is not None:
             pending.result()
+    if stream is not None:
+        stream.close()
     if on_progress is not None:
         on_progress(1.0)
     table = np.concatenate(blocks)

@@ -1,27 +1,33 @@
 """A batched gymnasium vector environment: N vehicles in one process, stepped together.
 
 ``gymnasium.make_vec("tflsim/Car-v0", num_envs=N, vectorization_mode="vector_entry_point")``
-gives this class: the physics of all N vehicles advances in one ``mujoco.rollout`` call per
-step and the observations are computed with numpy over vehicles (:class:`tflsim.batch.BatchPlant`),
-instead of N Python environments. Observations, actions, rewards and episode ends are those of
-:class:`tflsim.env.PathFollowingEnv` (without ``include_state`` or scenarios); finished
-sub-environments reset on the next step (gymnasium's next-step autoreset).
+gives this class: the N vehicles are copies in one :class:`models.fleet.Fleet` model (joint
+servos, linear cost), and each step (servo targets, physics, projection, observations) runs
+in the compiled functions of :mod:`tflsim.compiled_loop`, instead of N Python environments.
+Observations, actions, rewards and episode ends are those of :class:`tflsim.env.PathFollowingEnv`
+with ``physics=PhysicsOptions(actuation="joint")`` (without ``include_state`` or scenarios);
+finished sub-environments reset on the next step (gymnasium's next-step autoreset).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import sympy as sp
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from controllers.synthesis import abstract_law
 from models import PhysicsOptions, get_vehicle
 from paths import Path, get_path
-from tflsim.batch import BatchPlant
+from paths.compiled import path_data
+from paths.projection import cold_project
+from tflsim.compiled_loop import generated
+from tflsim.compiled_run import Plant, fleet_plant
 from tflsim.env import DEFAULT_PATHS, curvature_table
 from tflsim.simulation import InitialCondition
 
@@ -31,8 +37,9 @@ class PathFollowingVectorEnv(VectorEnv):
 
     Args: as :class:`tflsim.env.PathFollowingEnv` (``vehicle``, ``path``, ``vehicle_params``,
     ``control_period``, ``physics``, ``time_limit``, ``offset_range``, ``heading_range``,
-    ``random_start``, the reward weights, ``lookahead``), plus ``num_envs`` and
-    ``projection_iterations`` (warm Newton steps per control period).
+    ``random_start``, the reward weights, ``lookahead``), plus ``num_envs`` and ``threads`` (fleet
+    models stepped in parallel); the physics is always the fleet's joint servos
+    (``physics.actuation`` is set to ``"joint"``).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012 (gymnasium's convention)
@@ -54,23 +61,23 @@ class PathFollowingVectorEnv(VectorEnv):
         error_weight: float = 1.0,
         effort_weight: float = 0.01,
         lookahead: Sequence[float] | None = None,
-        projection_iterations: int = 1,
+        threads: int = 1,
     ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
+        if not (isinstance(threads, int) and threads >= 1):
+            raise ValueError(f"threads must be a whole number >= 1, got {threads!r}")
         self.num_envs = num_envs
         self.vehicle = get_vehicle(vehicle, **(vehicle_params or {}))
         self.path = get_path(path if path is not None else DEFAULT_PATHS.get(vehicle, self.vehicle.spec.analysis_path))
         self.control_period = control_period
-        self.plant = BatchPlant(
-            self.vehicle,
-            self.path,
-            num_envs,
-            control_period=control_period,
-            physics=physics,
-            projection_iterations=projection_iterations,
-            relative_degree=3 if vehicle == "trailer" else None,
-        )
+        relative_degree = 3 if vehicle == "trailer" else None
+        self._module = generated(self.vehicle.spec, relative_degree)
+        self._r = abstract_law(self.vehicle.spec, relative_degree)[0].relative_degree
+        self._physics = dataclasses.replace(physics, actuation="joint")
+        self._substeps = max(1, round(control_period / self._physics.timestep))
+        self._path_data = path_data(self.path)
+        self._params = np.array(list(self.vehicle.params.values()), dtype=float)
         on_path = InitialCondition().resolve(self.vehicle, self.path)
         nominal = float(np.linalg.norm(self.vehicle.output_velocity(on_path)))
         self.lookahead = np.asarray(lookahead if lookahead is not None else [0.0, 1.0, 2.0, 4.0] * np.array(nominal))
@@ -79,11 +86,8 @@ class PathFollowingVectorEnv(VectorEnv):
         self.offset_range, self.heading_range, self.random_start = offset_range, heading_range, random_start
         self.weights = (progress_weight, error_weight, effort_weight)
         self._lower, self._upper = self.vehicle.state_bounds()
-        sym = self.vehicle.symbolic()
-        velocity = sym.h.jacobian(sym.x) * sym.f
-        self._velocity = sp.lambdify([list(sym.x), list(sym.params.values())], list(velocity), modules="numpy")
         limit = self.vehicle.input_limit
-        r = self.plant.law.law.relative_degree
+        r = self._r
         self.single_action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
         self.single_observation_space = gym.spaces.Box(
             -np.inf, np.inf, shape=(3 + len(self.lookahead) + r,), dtype=np.float64
@@ -94,6 +98,9 @@ class PathFollowingVectorEnv(VectorEnv):
         self._previous = np.zeros((num_envs, 2))
         self._fresh = np.ones(num_envs, dtype=bool)
         self._autoreset = np.zeros(num_envs, dtype=bool)
+        self.threads = threads
+        self._shards: list[tuple[slice, Plant]] | None = None
+        self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
 
     def _draw(self, which: np.ndarray, options: dict[str, Any]) -> np.ndarray:
         a = min(self.offset_range, self.path.tube_radius / 2)
@@ -120,7 +127,7 @@ class PathFollowingVectorEnv(VectorEnv):
         if unknown:
             raise ValueError(f"reset options {sorted(unknown)} unknown; use s, offset or heading_offset (each (N,))")
         which = np.arange(self.num_envs)
-        self.plant.reset(self._draw(which, options))
+        self._start(self._draw(which, options), which)
         self._time[:] = 0.0
         self._fresh[:] = True
         self._autoreset[:] = False
@@ -133,26 +140,27 @@ class PathFollowingVectorEnv(VectorEnv):
         limit = self.vehicle.input_limit
         u = np.clip(u, -limit, limit)
         restarting = np.flatnonzero(self._autoreset)
-        before = self.plant.progress.copy()
-        self.plant.step(u, frozen=self._autoreset.copy() if len(restarting) else None)
+        before = self.progress.copy()
+        active = ~self._autoreset
+        self._map(lambda shard: self._advance(shard, u, active))
+        for i in np.flatnonzero(self._cold):  # the warm start failed: the cold search, as Rollout does
+            self._project(i)
         self._time += self.control_period
         if len(restarting):  # gymnasium's next-step autoreset: these start over instead
-            self.plant.reset(self._draw(restarting, {}), restarting)
+            self._start(self._draw(restarting, {}), restarting)
             self._time[restarting] = 0.0
             self._fresh[restarting] = True
         w_progress, w_error, w_effort = self.weights
-        e = self.plant.distance
-        reward = (
-            w_progress * (self.plant.progress - before) - (w_error * e * e + w_effort * u * u) * self.control_period
-        )
-        x = self.plant.x
+        e = self.distance
+        reward = w_progress * (self.progress - before) - (w_error * e * e + w_effort * u * u) * self.control_period
+        x = self.x
         terminated = (
             (np.abs(e) >= self.path.tube_radius) | np.any(x < self._lower, axis=1) | np.any(x > self._upper, axis=1)
         )
         terminated |= ~np.all(np.isfinite(x), axis=1)
         truncated = self._time >= self.time_limit - 1e-9
         if not self.path.closed:  # the far end of an open path
-            truncated |= self.path.s_of_u(self.plant.u_path) >= self.path.length - 1e-9
+            truncated |= self._s_last >= self.path.length - 1e-9
         reward[restarting] = 0.0
         terminated[restarting] = False
         truncated[restarting] = False
@@ -160,33 +168,92 @@ class PathFollowingVectorEnv(VectorEnv):
         self._autoreset = terminated | truncated
         return self._observations(), reward, terminated, truncated, {}
 
+    def _start(self, x: np.ndarray, which: np.ndarray) -> None:
+        """Put vehicles ``which`` at states ``x`` (k, n), moving as the twin does, projected afresh.
+
+        Raises:
+          ValueError: a start outside the path's tube.
+        """
+        if self._shards is None:  # the fleet models, built at the first reset, one per thread
+            count = self.num_envs
+            parts = [p for p in np.array_split(np.arange(count), min(self.threads, count)) if len(p)]
+            self._shards = [
+                (
+                    slice(int(p[0]), int(p[-1]) + 1),
+                    fleet_plant(self.vehicle, np.repeat(x[:1], len(p), axis=0), self._physics),
+                )
+                for p in parts
+            ]
+            sm = self._shards[0][1].state_map
+            self._tables = (sm.joint_of_state, sm.state_of_joints, sm.position_states, sm.rate_states,
+                            self._shards[0][1].rate_joints)  # fmt: skip
+            self.x, self.y = np.zeros((count, self.vehicle.n)), np.zeros((count, 2))
+            self.u_path, self.distance, self.progress = np.zeros(count), np.zeros(count), np.zeros(count)
+            self._s_last, self.segment = np.zeros(count), np.zeros(count, dtype=np.int64)
+            self._at_end, self._cold = np.zeros(count, dtype=np.bool_), np.zeros(count, dtype=np.bool_)
+            self._targets = np.zeros((count, self._shards[0][1].qadr.shape[1]))
+        P = self._tables[0]
+        xdot = np.array([self.vehicle.xdot(xi, 0.0) for xi in x])
+        for rows, p in self._shards:
+            mine = (which >= rows.start) & (which < rows.stop)
+            local = which[mine] - rows.start
+            p.data.qpos[p.qadr[local]] = x[mine] @ P.T
+            p.data.qvel[p.dadr[local]] = xdot[mine] @ P.T
+            p.data.ctrl[p.ctrl_ids[local]] = xdot[mine] @ P.T
+        self.x[which] = x
+        for i, xi in zip(which, x):
+            self.y[i] = self.vehicle.output(xi)
+            self._project(i, start=True)
+
+    def _project(self, i: int, *, start: bool = False) -> None:
+        """The cold projection of vehicle ``i``'s output point, and its progress (reset at a start)."""
+        p = cold_project(self.path, float(self.y[i, 0]), float(self.y[i, 1]))
+        if start and abs(p.distance) >= self.path.tube_radius:
+            raise ValueError("a start is outside the path's tube; start closer")
+        self.u_path[i], self.segment[i], self.distance[i], self._at_end[i] = p.u, p.segment, p.distance, p.at_end
+        s = p.s
+        if start:
+            self.progress[i] = 0.0
+        else:
+            ds = s - self._s_last[i]
+            if self.path.closed:
+                ds = (ds + self.path.length / 2) % self.path.length - self.path.length / 2
+            self.progress[i] += ds
+        self._s_last[i] = s
+
+    def _map(self, job) -> None:
+        """``job(shard)`` for every shard, on the threads (the compiled calls hold no GIL)."""
+        if self._pool is None:
+            for shard in self._shards:
+                job(shard)
+        else:
+            list(self._pool.map(job, self._shards))
+
+    def _advance(self, shard: tuple[slice, Plant], u: np.ndarray, active: np.ndarray) -> None:
+        rows, p = shard
+        P, S, pos_states, rate_states, rate_joints = self._tables
+        self._module.env_advance(
+            p.model._address, p.data._address, p.data.qpos, p.data.qvel, p.data.ctrl, p.qadr, p.dadr, p.ctrl_ids,
+            P, S, pos_states, rate_states, rate_joints, self._path_data, self._params, self._physics.timestep,
+            self._substeps, u[rows], active[rows], self.u_path[rows], self.segment[rows], self.distance[rows],
+            self._at_end[rows], self.y[rows], self.progress[rows], self._s_last[rows], self._targets[rows],
+            self.x[rows], self._cold[rows],
+        )  # fmt: skip
+
     def _observations(self) -> np.ndarray:
-        plant = self.plant
-        x = plant.x
-        velocity = np.stack(
-            [
-                np.broadcast_to(np.asarray(v, dtype=float), (self.num_envs,))
-                for v in self._velocity(list(x.T), list(self.vehicle.params.values()))
-            ],
-            axis=1,
-        )
-        d = self.path._derivs(plant.u_path, plant.segment, 1)
-        tangent = d[:, 1] / np.hypot(d[:, 1, 0], d[:, 1, 1])[:, None]
-        heading = np.arctan2(
-            tangent[:, 0] * velocity[:, 1] - tangent[:, 1] * velocity[:, 0],
-            tangent[:, 0] * velocity[:, 0] + tangent[:, 1] * velocity[:, 1],
-        )
-        moved = np.hypot(*(plant.y - self._previous).T) / self.control_period
-        speed = np.where(self._fresh, np.hypot(velocity[:, 0], velocity[:, 1]), moved)
-        self._previous = plant.y.copy()
-        self._fresh[:] = False
-        s = self.path.s_of_u(plant.u_path)
-        ahead = s[:, None] + self.lookahead[None, :]
-        ahead = np.mod(ahead, self.path.length) if self.path.closed else np.clip(ahead, 0.0, self.path.length)
-        curvature = np.interp(ahead, self._curvature_s, self._curvature)
-        xi, _, _, _ = plant.law.terms(x, plant.u_path, plant.segment, plant.distance)
-        xi = np.nan_to_num(xi.T, nan=0.0, posinf=0.0, neginf=0.0)
-        return np.column_stack([plant.distance, heading, speed, curvature, xi])
+        obs = np.empty((self.num_envs, self.single_observation_space.shape[0]))
+
+        def observe(shard: tuple[slice, Plant]) -> None:
+            rows = shard[0]
+            self._module.env_observe(
+                self.x[rows], self._path_data, self._params, self.u_path[rows], self.segment[rows],
+                self.distance[rows], self.y[rows], self._previous[rows], self._fresh[rows], self.control_period,
+                self.lookahead, self._curvature_s, self._curvature, obs[rows],
+            )  # fmt: skip
+
+        self._map(observe)
+        return obs
 
     def close_extras(self, **kwargs: Any) -> None:
-        pass
+        if self._pool is not None:
+            self._pool.shutdown()
