@@ -114,8 +114,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         "tflsim": __version__,
     }
     # The rows stream to the recording and the metrics as they are made: memory stays flat.
-    from tflsim.recording import RecordingWriter
-
     accumulator = MetricsAccumulator()
     writer = None
 
@@ -127,6 +125,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     rrd = None
     try:
         if args.out:
+            from tflsim.recording import RecordingWriter  # imports rerun: only when recording
+
             writer = RecordingWriter(path, args.out, vehicle=vehicle, properties=properties)
         label = f"{vehicle.name} on {path.name}"
         with _progress_bar(enabled=not args.json and sys.stderr.isatty(), label=label) as bar:

@@ -71,6 +71,20 @@ def saturate(numerator, gain, limit):
     return min(max(raw, -limit), limit), raw, False
 
 
+def servo_targets_of(x, params, u, P, rate_states, rate_joints, timestep, xd, uu, tg):
+    """A fleet copy's servo targets ``tg`` (k,) at state ``x`` (n,) under input ``u``: the joint
+    velocities ``P (f + g u)``; a rate joint's, ``x_i + h x_i'`` (``xd``, ``uu``: scratch)."""
+    uu[0] = u
+    xdot(x, params, uu, xd)
+    for j in range(P.shape[0]):
+        acc = 0.0
+        for a in range(P.shape[1]):
+            acc += P[j, a] * xd[a]
+        tg[j] = acc
+    for a in range(len(rate_states)):
+        tg[rate_joints[a]] = x[rate_states[a]] + timestep * xd[rate_states[a]]
+
+
 def run(
     mode, m, d, qpos, qvel, qacc, ctrl, act_vel, warnings, qadr, dadr, ctrl_ids, servo_targets, P, S, pos_states,
     rate_states, rate_joints, path, params, gains, limit, lower, upper, tolerance, timestep, period, substeps,
@@ -162,15 +176,7 @@ def run(
                 if sub > 0:
                     read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
                 if status[i] == RUNNING:
-                    uu[0] = u[i]
-                    xdot(x[i], params, uu, xd)
-                    for j in range(qadr.shape[1]):
-                        acc = 0.0
-                        for a in range(n):
-                            acc += P[j, a] * xd[a]
-                        tg[i, j] = acc
-                    for a in range(len(rate_states)):
-                        tg[i, rate_joints[a]] = x[i, rate_states[a]] + timestep * xd[rate_states[a]]
+                    servo_targets_of(x[i], params, u[i], P, rate_states, rate_joints, timestep, xd, uu, tg[i])
                 else:
                     tg[i, :] = 0.0  # a stopped vehicle comes to rest
                 for j in range(qadr.shape[1]):
@@ -256,15 +262,7 @@ def env_advance(
         for i in range(count):
             read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
             if active[i]:
-                uu[0] = u[i]
-                xdot(x[i], params, uu, xd)
-                for j in range(qadr.shape[1]):
-                    acc = 0.0
-                    for a in range(n):
-                        acc += P[j, a] * xd[a]
-                    tg[i, j] = acc
-                for a in range(len(rate_states)):
-                    tg[i, rate_joints[a]] = x[i, rate_states[a]] + timestep * xd[rate_states[a]]
+                servo_targets_of(x[i], params, u[i], P, rate_states, rate_joints, timestep, xd, uu, tg[i])
             else:
                 tg[i, :] = 0.0
             for j in range(qadr.shape[1]):
@@ -358,6 +356,7 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
         jit + scalar_source("xdot", (*args, [sym.u]), list(sym.f + sym.g * sym.u)),
         jit + scalar_source("output", args, list(sym.h)),
         jit + scalar_source("output_velocity", args, list(sym.h.jacobian(sym.x) * sym.f)),
+        jit + inspect.getsource(servo_targets_of),
         *("@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(f) for f in (run, env_advance, env_observe)),
     ]
     return "\n".join(parts)
