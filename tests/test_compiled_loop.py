@@ -135,6 +135,8 @@ def test_fleet_refuses_bad_input_by_name():
         simulate_fleet(unicycle, circle, [InitialCondition()], duration=1.0, record_every=0)
     with pytest.raises(ValueError, match="at least one"):
         simulate_fleet(unicycle, circle, [], duration=1.0)
+    with pytest.raises(ValueError, match=r"GB .*record_every=\d+"):
+        simulate_fleet(unicycle, circle, [InitialCondition()] * 200, duration=3600.0)
 
 
 @pytest.mark.parametrize("name", ["indy", "circle", "sine", "indy-graph"])

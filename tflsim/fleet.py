@@ -10,6 +10,7 @@ later rows repeat its last one, while the others go on.
 
 from __future__ import annotations
 
+import math
 import time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -20,6 +21,9 @@ from paths import Path
 from tflsim.compiled_run import CompiledRun, fleet_plant
 from tflsim.result import BatchResult
 from tflsim.simulation import InitialCondition, end_step
+
+#: Largest row table simulate_fleet keeps (bytes); beyond it, it asks for a larger record_every.
+MAX_ROW_BYTES = 2 << 30
 
 
 def simulate_fleet(
@@ -76,6 +80,13 @@ def simulate_fleet(
         )
         for p in parts
     ]
+    size = sum(run.slots() * len(run.status) * run.width * 8 for run in runs)
+    if size > MAX_ROW_BYTES:
+        every = math.ceil(record_every * size / MAX_ROW_BYTES)
+        raise ValueError(
+            f"the fleet's rows would take {size / 1e9:.1f} GB ({len(x0)} vehicles, {runs[0].slots()} rows each); "
+            f"keep fewer: record_every={every} or more (the metrics still see every step)"
+        )
     runs[0].compile()  # once per process (or loaded from the cache), outside the timing
     tables = [np.full((run.slots(), len(run.status), run.width), np.nan) for run in runs]
 
