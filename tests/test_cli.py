@@ -217,3 +217,28 @@ def test_start_at_an_arc_length(capsys):
     summary = json.loads(out)
     assert code == 0 and summary["reason"] == "reached the end of the path"
     assert summary["metrics"]["progress_m"] == pytest.approx(10.0, abs=0.05)
+
+
+def test_ctrl_c_during_a_run_exits_130_and_leaves_no_recording(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run.rrd"
+    # The child takes SIGINT as Python does at a terminal (a background job may ignore it).
+    code = (
+        "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "from tflsim.cli import main; sys.exit(main(sys.argv[1:]))"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", code, "run", "car", "indy", "--duration", "3600", "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(5.0)  # into the run (an hour simulated takes 20 s or more)
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=60)
+    assert child.returncode == 130 and "interrupted" in err
+    assert list(tmp_path.iterdir()) == []  # neither the recording nor its temporary file

@@ -637,6 +637,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError, RuntimeError) as error:
         print(f"tflsim {args.command}: failed: {error}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        # Whatever was being written is left under no final name (writes are atomic).
+        print(f"tflsim {args.command}: interrupted; no partial output was kept", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":
