@@ -184,6 +184,12 @@ class Path:
         """Arc length (m) at parameter values ``u`` (...)."""
         return self._s_of_u(self._wrap_u(np.asarray(u, dtype=float)))
 
+    def travelled(self, s_from: float, s_to: float) -> float:
+        """Arc length (m) from ``s_from`` to ``s_to``: on a closed path the short way round (a
+        vehicle's step crossing the start comes out small, not about minus the length)."""
+        ds = s_to - s_from
+        return (ds + self.length / 2) % self.length - self.length / 2 if self.closed else ds
+
     def s_at(self, u: float, segment: int | None = None) -> float:
         """Arc length (m) at one parameter value, in O(1): in [0, length) on a closed path."""
         table = self._table_u_list

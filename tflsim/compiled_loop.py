@@ -85,6 +85,24 @@ def servo_targets_of(x, params, u, P, rate_states, rate_joints, timestep, xd, uu
         tg[rate_joints[a]] = x[rate_states[a]] + timestep * xd[rate_states[a]]
 
 
+def follow(path, params, x, y, u_path, seg, dist, at_end, progress, s_last, i):
+    """Vehicle ``i`` at state ``x`` (n,): its output point into ``y[i]``, the warm projection from its
+    last foot and its progress (as :class:`tflsim.rollout.Rollout`). Returns ``False``, changing
+    nothing but ``y[i]``, when the warm start fails (the caller projects it cold)."""
+    output(x, params, y[i])
+    u_new, seg_new, d_new, end_new, converged = newton(path, y[i, 0], y[i, 1], u_path[i], seg[i])
+    if not (converged and not end_new and abs(d_new) < path.tube_radius):
+        return False
+    u_path[i], seg[i], dist[i], at_end[i] = u_new, seg_new, d_new, end_new
+    s = s_at(path, u_new)
+    ds = s - s_last[i]
+    if path.closed:
+        ds = (ds + path.length / 2) % path.length - path.length / 2
+    progress[i] += ds
+    s_last[i] = s
+    return True
+
+
 def run(
     mode, m, d, qpos, qvel, qacc, ctrl, act_vel, warnings, qadr, dadr, ctrl_ids, servo_targets, P, S, pos_states,
     rate_states, rate_joints, path, params, gains, limit, lower, upper, tolerance, timestep, period, substeps,
@@ -226,18 +244,8 @@ def run(
                 status[i] = WARNED if mine else (SLIPPED if too_much_slip else NOT_FINITE)
                 stop_step[i] = k + 1
                 continue
-            output(x[i], params, y[i])
-            u_new, seg_new, d_new, end_new, converged = newton(path, y[i, 0], y[i, 1], u_path[i], seg[i])
-            if not (converged and not end_new and abs(d_new) < path.tube_radius):
+            if not follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i):
                 status[i], cold = NEEDS_COLD, True
-                continue
-            u_path[i], seg[i], dist[i], at_end[i] = u_new, seg_new, d_new, end_new
-            s = s_at(path, u_new)
-            ds = s - s_last[i]
-            if path.closed:
-                ds = (ds + path.length / 2) % path.length - path.length / 2
-            progress[i] += ds
-            s_last[i] = s
         if cold:
             return k + 1
         running = False
@@ -273,18 +281,7 @@ def env_advance(
         cold[i] = False
         if not active[i]:
             continue
-        output(x[i], params, y[i])
-        u_new, seg_new, d_new, end_new, converged = newton(path, y[i, 0], y[i, 1], u_path[i], seg[i])
-        if not (converged and not end_new and abs(d_new) < path.tube_radius):
-            cold[i] = True
-            continue
-        u_path[i], seg[i], dist[i], at_end[i] = u_new, seg_new, d_new, end_new
-        s = s_at(path, u_new)
-        ds = s - s_last[i]
-        if path.closed:
-            ds = (ds + path.length / 2) % path.length - path.length / 2
-        progress[i] += ds
-        s_last[i] = s
+        cold[i] = not follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i)
 
 
 def env_observe(x, path, params, u_path, seg, dist, y, previous, fresh, period, lookahead, curve_s, curve_k, obs):
@@ -357,6 +354,7 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
         jit + scalar_source("output", args, list(sym.h)),
         jit + scalar_source("output_velocity", args, list(sym.h.jacobian(sym.x) * sym.f)),
         jit + inspect.getsource(servo_targets_of),
+        jit + inspect.getsource(follow),
         *("@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(f) for f in (run, env_advance, env_observe)),
     ]
     return "\n".join(parts)

@@ -45,6 +45,7 @@ class Plant:
       ctrl_ids: (N, c) SITE: the input actuator, then the servos; JOINT: each joint's servo.
       servo_targets: (k,) SITE: the servos' targets. state_map: the joint table.
       rate_joints: (r,) joints (columns of ``qadr``) whose velocity is a state.
+      fleet: JOINT: the fleet model's names and state writes; SITE: ``None``.
     """
 
     mode: int
@@ -56,6 +57,7 @@ class Plant:
     servo_targets: np.ndarray
     state_map: StateMap
     rate_joints: np.ndarray
+    fleet: Fleet | None = None
 
 
 def fleet_plant(vehicle: Vehicle, x0: np.ndarray, physics: PhysicsOptions, *, drawing: bool = False) -> Plant:
@@ -74,6 +76,7 @@ def fleet_plant(vehicle: Vehicle, x0: np.ndarray, physics: PhysicsOptions, *, dr
         servo_targets=np.zeros(0),
         state_map=fleet.state_map,
         rate_joints=fleet.rate_joints,
+        fleet=fleet,
     )
 
 
@@ -200,10 +203,7 @@ class CompiledRun:
         """The cold search for vehicle ``i`` (its warm start failed), then its progress, as Rollout does."""
         p = cold_project(self.path, float(self.y[i, 0]), float(self.y[i, 1]))
         self.u_path[i], self.seg[i], self.dist[i], self.at_end[i] = p.u, p.segment, p.distance, p.at_end
-        ds = p.s - self.s_last[i]
-        if self.path.closed:
-            ds = (ds + self.path.length / 2) % self.path.length - self.path.length / 2
-        self.progress[i] += ds
+        self.progress[i] += self.path.travelled(self.s_last[i], p.s)
         self.s_last[i] = p.s
         self.status[i] = loop.RUNNING
 

@@ -284,10 +284,7 @@ class Rollout:
             return f"simulation diverged at t = {self.t:.3f} s{why}"
         self.y = self.vehicle.output(x)
         self.projection = self.path.project(self.y, hint=self.projection)
-        ds = self.projection.s - s_before
-        if self.path.closed:
-            ds = (ds + self.path.length / 2) % self.path.length - self.path.length / 2
-        self.progress += ds
+        self.progress += self.path.travelled(s_before, self.projection.s)
         return ""
 
     def completed(self, laps: float) -> str:

@@ -192,14 +192,10 @@ class PathFollowingVectorEnv(VectorEnv):
             self._s_last, self.segment = np.zeros(count), np.zeros(count, dtype=np.int64)
             self._at_end, self._cold = np.zeros(count, dtype=np.bool_), np.zeros(count, dtype=np.bool_)
             self._targets = np.zeros((count, self._shards[0][1].qadr.shape[1]))
-        P = self._tables[0]
         xdot = np.array([self.vehicle.xdot(xi, 0.0) for xi in x])
         for rows, p in self._shards:
             mine = (which >= rows.start) & (which < rows.stop)
-            local = which[mine] - rows.start
-            p.data.qpos[p.qadr[local]] = x[mine] @ P.T
-            p.data.qvel[p.dadr[local]] = xdot[mine] @ P.T
-            p.data.ctrl[p.ctrl_ids[local]] = xdot[mine] @ P.T
+            p.fleet.set_states(p.data, x[mine], xdot[mine], which[mine] - rows.start)
         self.x[which] = x
         for i, xi in zip(which, x):
             self.y[i] = self.vehicle.output(xi)
@@ -211,15 +207,8 @@ class PathFollowingVectorEnv(VectorEnv):
         if start and abs(p.distance) >= self.path.tube_radius:
             raise ValueError("a start is outside the path's tube; start closer")
         self.u_path[i], self.segment[i], self.distance[i], self._at_end[i] = p.u, p.segment, p.distance, p.at_end
-        s = p.s
-        if start:
-            self.progress[i] = 0.0
-        else:
-            ds = s - self._s_last[i]
-            if self.path.closed:
-                ds = (ds + self.path.length / 2) % self.path.length - self.path.length / 2
-            self.progress[i] += ds
-        self._s_last[i] = s
+        self.progress[i] = 0.0 if start else self.progress[i] + self.path.travelled(self._s_last[i], p.s)
+        self._s_last[i] = p.s
 
     def _map(self, job) -> None:
         """``job(shard)`` for every shard, on the threads (the compiled calls hold no GIL)."""
