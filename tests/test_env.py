@@ -10,6 +10,7 @@ from gymnasium.utils.env_checker import check_env
 
 import tflsim  # noqa: F401  (registers the ids)
 from controllers import make_controller
+from models import PhysicsOptions
 from tflsim.metrics import metrics
 from tflsim.policy import ControllerPolicy
 from tflsim.recording import read_recording
@@ -61,8 +62,9 @@ def test_reset_draws_documented_starts():
     assert max(np.abs(offsets)) <= 2.0 + 1e-9 and np.std(offsets) > 0.5  # U(-2, 2): std 1.15
 
 
-def test_tfl_through_the_env_equals_tflsim_run():
-    env = gym.make("tflsim/Car-v0", path="circle:radius=150", control_period=1e-3, time_limit=4.0)
+@pytest.mark.parametrize("compiled", [False, True])
+def test_tfl_through_the_env_equals_tflsim_run(compiled):
+    env = gym.make("tflsim/Car-v0", path="circle:radius=150", control_period=1e-3, time_limit=4.0, compiled=compiled)
     policy = ControllerPolicy.for_env(env, "tfl")
     obs, info = env.reset(seed=3, options={"offset": 1.0, "heading_offset": 0.05, "s": 20.0})
     while True:
@@ -77,14 +79,74 @@ def test_tfl_through_the_env_equals_tflsim_run():
         base.path,
         make_controller("tfl", base.vehicle, base.path),
         initial=InitialCondition(s=20.0, offset=1.0, heading_offset=0.05),
-        # The env steps the Python loop; the compiled one agrees to 1e-9 (test_compiled_loop.py).
         options=SimulationOptions(duration=4.0, control_period=1e-3, compiled=False),
     )
-    assert np.array_equal(through_env.errors, direct.errors) and np.array_equal(through_env.states, direct.states)
+    # The Python step is the Python loop's, bit for bit; the compiled step sums in another order.
+    tolerance = 1e-9 if compiled else 0.0
+    np.testing.assert_allclose(through_env.errors, direct.errors, rtol=0, atol=tolerance)
+    np.testing.assert_allclose(through_env.states, direct.states, rtol=0, atol=tolerance)
     a, b = metrics(through_env), metrics(direct)
     for name in a:
         if name != "steps_per_s":  # wall clock
-            assert a[name] == pytest.approx(b[name], rel=0, abs=0, nan_ok=True), name
+            assert a[name] == pytest.approx(b[name], rel=0, abs=tolerance, nan_ok=True), name
+
+
+def _compared_episodes(env_id, steps, scale, **options):
+    """The same seeded episode stepped compiled and in Python: (compiled, python) traces and envs."""
+    traces, envs = [], []
+    for compiled in (True, False):
+        env = gym.make(env_id, compiled=compiled, control_period=1e-3, **options)
+        obs, info = env.reset(seed=5)
+        env.action_space.seed(5)
+        trace = [np.r_[obs, info["time"], info["progress"], info["s"], info["true_state"], info["output"]]]
+        for _ in range(steps):
+            obs, reward, terminated, truncated, info = env.step(env.action_space.sample() * scale)
+            projection = info["projection"]
+            trace.append(
+                np.r_[obs, reward, terminated, truncated, info["time"], info["progress"], info["s"],
+                      info["true_state"], info["output"], projection.u, projection.segment, projection.point]
+            )  # fmt: skip
+            if terminated or truncated:
+                break
+        traces.append((trace, info["reason"]))
+        envs.append(env.unwrapped)
+    return traces, envs
+
+
+@pytest.mark.parametrize(
+    ("env_id", "options", "steps", "scale", "reason"),
+    [
+        ("tflsim/Unicycle-v0", {}, 300, 0.2, ""),
+        ("tflsim/Car-v0", {"path": "circle:radius=100"}, 300, 0.2, ""),
+        ("tflsim/Car-v0", {"path": "circle:radius=100", "physics": PhysicsOptions(actuation="joint")}, 300, 0.2, ""),
+        ("tflsim/Hovercraft-v0", {"include_state": True}, 300, 0.2, ""),
+        ("tflsim/Trailer-v0", {}, 300, 0.2, ""),
+        ("tflsim/Car-v0", {"path": "circle:radius=30"}, 10_000, 1.0, "left the path's tube"),
+        ("tflsim/Unicycle-v0", {"path": "line:length=3"}, 10_000, 0.0, "reached the end of the path"),
+        ("tflsim/Car-v0", {"path": "circle:radius=100", "time_limit": 0.2}, 10_000, 0.1, "time limit"),
+    ],
+)
+def test_the_compiled_step_equals_the_python_step(env_id, options, steps, scale, reason):
+    ((fast, fast_reason), (python, python_reason)), (compiled_env, python_env) = _compared_episodes(
+        env_id, steps, scale, **options
+    )
+    assert compiled_env._batch is not None and python_env._batch is None
+    assert len(fast) == len(python) and fast_reason == python_reason and reason in fast_reason
+    for a, b in zip(fast, python):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+    a, b = compiled_env.episode_result(), python_env.episode_result()
+    assert a.reason == b.reason and a.status == b.status and a.times.shape == b.times.shape
+    np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.errors, b.errors, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(np.isnan(a.inputs), np.isnan(b.inputs))
+
+
+def test_compiled_true_names_why_it_does_not_apply():
+    with pytest.raises(ValueError, match="ode backend"):
+        gym.make("tflsim/Car-v0", backend="ode", compiled=True)
+    with pytest.raises(ValueError, match="scenario"):
+        gym.make("tflsim/Car-v0", scenario="stall", compiled=True)
+    assert gym.make("tflsim/Car-v0", scenario="stall").unwrapped._batch is None  # auto: the Python step
 
 
 def test_leaving_the_tube_terminates_and_an_open_path_end_truncates():

@@ -34,8 +34,9 @@ from models.codegen import scalar_source
 from models.spec import VehicleSpec
 from paths import compiled as paths_compiled
 from paths import projection
-from paths.compiled import distance_jet, eval2, newton, s_at
+from paths.compiled import distance_jet, newton, s_at
 from tflsim.atomic import write_text_atomic
+from tflsim.packed import unpack_source
 
 RUNNING, FINISHED, LEFT_TUBE, BACK_PAST_START, SINGULAR, NOT_FINITE, SLIPPED, WARNED, NEEDS_COLD = range(9)
 JOINT, SITE = 0, 1
@@ -101,6 +102,58 @@ def follow(path, params, x, y, u_path, seg, dist, at_end, progress, s_last, i):
     progress[i] += ds
     s_last[i] = s
     return True
+
+
+def warning_state(mode, warnings, status, qacc, qvel, dadr):
+    """(MuJoCo warned, culprits) after a physics step. One vehicle warns in SITE mode, as Rollout
+    reads it; in a fleet a warning stops only the running copies whose motion is not finite
+    (``culprits`` of them; all running ones when there are none: it cannot be placed)."""
+    warned = False
+    for w in range(len(warnings)):
+        warned |= warnings[w] != 0
+    culprits = 0
+    if warned and mode == JOINT:
+        for i in range(dadr.shape[0]):
+            for j in range(dadr.shape[1]):
+                if status[i] == RUNNING and not (math.isfinite(qacc[dadr[i, j]]) and math.isfinite(qvel[dadr[i, j]])):
+                    culprits += 1
+                    break
+    return warned, culprits
+
+
+def settle(
+    mode, i, qpos, qvel, qacc, act_vel, qadr, dadr, ctrl_ids, servo_targets, S, pos_states, rate_states,
+    rate_joints, warned, culprits, slip_limit, tg, x, slip_now,
+):  # fmt: skip
+    """Vehicle ``i`` after a physics step: its state into ``x[i]``, its largest servo slip (m/s) into
+    ``slip_now[i]``; returns ``RUNNING`` or why it diverged (``NOT_FINITE``, ``WARNED``, ``SLIPPED``),
+    as :meth:`tflsim.rollout.Rollout.apply` words it."""
+    read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
+    finite = True
+    for j in range(x.shape[1]):
+        finite &= math.isfinite(x[i, j])
+    slip, slip_nan = 0.0, False
+    for j in range(len(servo_targets) if mode == SITE else qadr.shape[1]):
+        if mode == SITE:
+            error = abs(act_vel[ctrl_ids[i, 1 + j]] - servo_targets[j])
+        else:
+            error = abs(qvel[dadr[i, j]] - tg[i, j])
+        slip_nan |= math.isnan(error)
+        slip = max(slip, error)
+    if slip_nan:
+        slip = math.nan  # as numpy's max
+    slip_now[i] = slip
+    mine = warned
+    if warned and mode == JOINT and culprits > 0:
+        mine = False
+        for j in range(qadr.shape[1]):
+            mine |= not (math.isfinite(qacc[dadr[i, j]]) and math.isfinite(qvel[dadr[i, j]]))
+    too_much_slip = slip > max(slip_limit[i], 1e-9)
+    if mine:
+        return WARNED
+    if too_much_slip:
+        return SLIPPED
+    return RUNNING if finite else NOT_FINITE
 
 
 def run(
@@ -200,49 +253,18 @@ def run(
                 for j in range(qadr.shape[1]):
                     ctrl[ctrl_ids[i, j]] = tg[i, j]
             mj_step(m, d)
-        warned = False
-        for w in range(len(warnings)):
-            warned |= warnings[w] != 0
-        # One vehicle warns in SITE mode, as Rollout reads it; in a fleet a warning stops only the
-        # copies whose motion is not finite (all running ones when none is: it cannot be placed).
-        culprits = 0
-        if warned and mode == JOINT:
-            for i in range(count):
-                for j in range(qadr.shape[1]):
-                    if status[i] == RUNNING and not (
-                        math.isfinite(qacc[dadr[i, j]]) and math.isfinite(qvel[dadr[i, j]])
-                    ):
-                        culprits += 1
-                        break
+        warned, culprits = warning_state(mode, warnings, status, qacc, qvel, dadr)
         cold = False
         for i in range(count):
             if status[i] != RUNNING:
                 continue
-            read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
-            finite = True
-            for j in range(n):
-                finite &= math.isfinite(x[i, j])
-            slip, slip_nan = 0.0, False
-            for j in range(len(servo_targets) if mode == SITE else qadr.shape[1]):
-                if mode == SITE:
-                    error = abs(act_vel[ctrl_ids[i, 1 + j]] - servo_targets[j])
-                else:
-                    error = abs(qvel[dadr[i, j]] - tg[i, j])
-                slip_nan |= math.isnan(error)
-                slip = max(slip, error)
-            if slip_nan:
-                slip = math.nan  # as numpy's max
-            slip_now[i] = slip
-            metrics[i, 3] = max(metrics[i, 3], slip)
-            mine = warned
-            if warned and mode == JOINT and culprits > 0:
-                mine = False
-                for j in range(qadr.shape[1]):
-                    mine |= not (math.isfinite(qacc[dadr[i, j]]) and math.isfinite(qvel[dadr[i, j]]))
-            too_much_slip = slip > max(slip_limit[i], 1e-9)
-            if not finite or mine or too_much_slip:
-                status[i] = WARNED if mine else (SLIPPED if too_much_slip else NOT_FINITE)
-                stop_step[i] = k + 1
+            why = settle(
+                mode, i, qpos, qvel, qacc, act_vel, qadr, dadr, ctrl_ids, servo_targets, S, pos_states, rate_states,
+                rate_joints, warned, culprits, slip_limit, tg, x, slip_now,
+            )  # fmt: skip
+            metrics[i, 3] = max(metrics[i, 3], slip_now[i])
+            if why != RUNNING:
+                status[i], stop_step[i] = why, k + 1
                 continue
             if not follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i):
                 status[i], cold = NEEDS_COLD, True
@@ -254,68 +276,6 @@ def run(
         if not running:
             return k_end + 1
     return k_stop
-
-
-def env_advance(
-    m, d, qpos, qvel, ctrl, qadr, dadr, ctrl_ids, P, S, pos_states, rate_states, rate_joints, path, params,
-    timestep, substeps, u, active, u_path, seg, dist, at_end, y, progress, s_last, tg, x, cold,
-):  # fmt: skip
-    """One control period of a fleet under inputs ``u`` (N,) (the vector environment's step): the
-    servo targets from the twin (inactive vehicles come to rest), ``mj_step``, the states ``x``
-    (N, n), the output points, the warm projection and the progress of the active ones.
-    ``cold[i]``: vehicle i's warm start failed (the caller projects it cold)."""
-    count, n = qadr.shape[0], P.shape[1]
-    xd, uu = np.empty(n), np.empty(1)
-    for _ in range(substeps):
-        for i in range(count):
-            read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
-            if active[i]:
-                servo_targets_of(x[i], params, u[i], P, rate_states, rate_joints, timestep, xd, uu, tg[i])
-            else:
-                tg[i, :] = 0.0
-            for j in range(qadr.shape[1]):
-                ctrl[ctrl_ids[i, j]] = tg[i, j]
-        mj_step(m, d)
-    for i in range(count):
-        read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
-        cold[i] = False
-        if not active[i]:
-            continue
-        cold[i] = not follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i)
-
-
-def env_observe(x, path, params, u_path, seg, dist, y, previous, fresh, period, lookahead, curve_s, curve_k, obs):
-    """The observations (N, 3 + L + R) of :class:`tflsim.env.PathFollowingEnv` for states ``x`` (N, n):
-    cross-track error, heading error, speed (the output point's motion over the last period, or
-    its model velocity on a fresh start), the curvature at ``lookahead`` (L,) m ahead from the
-    table ``(curve_s, curve_k)``, and the transverse coordinates (non-finite ones as 0)."""
-    count = x.shape[0]
-    jet, out, velocity = np.empty(10), np.empty(R + 2), np.empty(2)
-    for i in range(count):
-        output_velocity(x[i], params, velocity)
-        _, _, dx, dy, _, _ = eval2(path, u_path[i], seg[i])
-        norm = math.hypot(dx, dy)
-        tx, ty = dx / norm, dy / norm
-        obs[i, 0] = dist[i]
-        obs[i, 1] = math.atan2(tx * velocity[1] - ty * velocity[0], tx * velocity[0] + ty * velocity[1])
-        if fresh[i]:
-            obs[i, 2] = math.hypot(velocity[0], velocity[1])
-        else:
-            obs[i, 2] = math.hypot(y[i, 0] - previous[i, 0], y[i, 1] - previous[i, 1]) / period
-        previous[i, 0], previous[i, 1] = y[i, 0], y[i, 1]
-        fresh[i] = False
-        s = s_at(path, u_path[i])
-        for a in range(len(lookahead)):
-            ahead = s + lookahead[a]
-            ahead = ahead % path.length if path.closed else min(max(ahead, 0.0), path.length)
-            # np.interp, by hand: numba's costs ~0.2 us a call here.
-            j = min(max(np.searchsorted(curve_s, ahead, side="right") - 1, 0), len(curve_s) - 2)
-            slope = (curve_k[j + 1] - curve_k[j]) / (curve_s[j + 1] - curve_s[j])
-            obs[i, 3 + a] = slope * (ahead - curve_s[j]) + curve_k[j]
-        distance_jet(path, u_path[i], seg[i], dist[i], jet)
-        law(x[i], params, jet[:JET], out)
-        for j in range(R):
-            obs[i, 3 + len(lookahead) + j] = out[j] if math.isfinite(out[j]) else 0.0
 
 
 def cache_folder() -> Path:
@@ -335,27 +295,48 @@ def cache_folder() -> Path:
     return folder
 
 
+def _constants(module) -> list[str]:
+    """The names of ``module``'s integer constants (codes, indices), which the generated module imports."""
+    return sorted(k for k, v in vars(module).items() if k.isupper() and type(v) is int and k not in ("R", "JET"))
+
+
 def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
-    """The generated module for ``spec``: its law, twin and output as numba functions, then :func:`run`."""
+    """The generated module for ``spec``: its law, twin and output as numba functions, then :func:`run`
+    and the environments' :func:`tflsim.compiled_env.env_step` and ``env_finish`` (with packed wrappers)."""
+    from tflsim import compiled_env  # it builds on this module's functions
+
     law_info, _ = abstract_law(spec, relative_degree)
     sym = spec.symbolic()
     args = (list(sym.x), list(sym.params.values()))
     jit = '@numba.njit(nogil=True, cache=True, inline="always")\n'
+    own = _constants(sys.modules[__name__])
     parts = [
         f"# Generated by tflsim.compiled_loop for the {spec.name} (relative degree {law_info.relative_degree}).",
         "import math\n\nimport numba\nimport numpy as np\n",
         "from paths.compiled import distance_jet, eval2, newton, s_at",
-        "from tflsim.compiled_loop import (BACK_PAST_START, FINISHED, JOINT, LEFT_TUBE, NEEDS_COLD, NOT_FINITE,",
-        "    RUNNING, SINGULAR, SITE, SLIPPED, WARNED, read_state, saturate)",
-        "from tflsim.mujoco_c import mj_step_external as mj_step\n",
+        "from paths.compiled import PathData",
+        f"from tflsim.compiled_loop import {', '.join(own)}, read_state, saturate",
+        f"from tflsim.compiled_env import {', '.join(sorted(set(_constants(compiled_env)) - set(own)))}",
+        "from tflsim.mujoco_c import mj_step_external as mj_step",
+        "from tflsim.packed import as_pointer\n",
         f"R = {law_info.relative_degree}\nJET = {len(law_info.args[2])}\n",
         jit + scalar_source("law", law_info.args, [*law_info.xi, law_info.drift, law_info.gain]),
         jit + scalar_source("xdot", (*args, [sym.u]), list(sym.f + sym.g * sym.u)),
         jit + scalar_source("output", args, list(sym.h)),
         jit + scalar_source("output_velocity", args, list(sym.h.jacobian(sym.x) * sym.f)),
-        jit + inspect.getsource(servo_targets_of),
-        jit + inspect.getsource(follow),
-        *("@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(f) for f in (run, env_advance, env_observe)),
+        *(jit + inspect.getsource(f) for f in (servo_targets_of, follow, warning_state, settle)),
+        *(
+            jit + inspect.getsource(f)
+            for f in (compiled_env.log_row, compiled_env.score, compiled_env.observe, compiled_env.report_row)
+        ),
+        # Not inlined: a call of over 30 arguments is compiled as f(*args), which numba cannot inline.
+        "@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(compiled_env.conclude),
+        *(
+            "@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(f)
+            for f in (run, compiled_env.env_step, compiled_env.env_finish)
+        ),
+        unpack_source("env_step_packed", "env_step", compiled_env.ARGUMENTS),
+        unpack_source("env_finish_packed", "env_finish", compiled_env.ARGUMENTS),
     ]
     return "\n".join(parts)
 
@@ -367,11 +348,14 @@ def closed_loop(spec: VehicleSpec, relative_degree: int | None = None):
 
 @functools.cache
 def generated(spec: VehicleSpec, relative_degree: int | None = None):
-    """The generated module for ``spec`` (its :func:`run`, :func:`env_advance`, :func:`env_observe`),
-    written once to the cache folder, content-addressed, and imported."""
+    """The generated module for ``spec`` (its :func:`run`, ``env_step``, ``env_finish`` and their packed
+    wrappers), written once to the cache folder, content-addressed, and imported."""
+    from tflsim import compiled_env, packed
+
     source = loop_source(spec, relative_degree)
     # The key covers what run inlines from other files too: numba's cache would not notice them.
-    inlined = "".join(inspect.getsource(m) for m in (sys.modules[__name__], paths_compiled, projection))
+    modules = (sys.modules[__name__], compiled_env, packed, paths_compiled, projection)
+    inlined = "".join(inspect.getsource(m) for m in modules)
     digest = hashlib.sha256((source + inlined + numba.__version__).encode()).hexdigest()[:16]
     name = f"tflsim_loop_{spec.name}_{digest}"
     file = cache_folder() / f"{name}.py"

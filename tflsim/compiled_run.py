@@ -66,6 +66,11 @@ def fleet_plant(vehicle: Vehicle, x0: np.ndarray, physics: PhysicsOptions, *, dr
     data = mujoco.MjData(fleet.model)
     fleet.set_states(data, x0, np.array([vehicle.xdot(x, 0.0) for x in x0]), np.arange(len(x0)))
     mujoco.mj_forward(fleet.model, data)
+    return joint_plant(fleet, data)
+
+
+def joint_plant(fleet: Fleet, data: mujoco.MjData) -> Plant:
+    """The :class:`Plant` of ``fleet``'s model with ``data``."""
     return Plant(
         mode=loop.JOINT,
         model=fleet.model,
@@ -83,15 +88,20 @@ def fleet_plant(vehicle: Vehicle, x0: np.ndarray, physics: PhysicsOptions, *, dr
 def site_plant(vehicle: Vehicle, x0: np.ndarray, physics: PhysicsOptions) -> Plant:
     """One vehicle's own (site-servo) model at state ``x0`` (n,), as :class:`tflsim.rollout.Plant` starts it."""
     compiled = VehiclePhysics.build(vehicle, options=physics)
-    sm = compiled.state_map
+    return own_model_plant(compiled, compiled.make_data(np.asarray(x0, dtype=float)))
+
+
+def own_model_plant(physics: VehiclePhysics, data: mujoco.MjData) -> Plant:
+    """The :class:`Plant` of one vehicle's own (site-servo) model ``physics`` with ``data``."""
+    sm = physics.state_map
     return Plant(
         mode=loop.SITE,
-        model=compiled.model,
-        data=compiled.make_data(np.asarray(x0, dtype=float)),
+        model=physics.model,
+        data=data,
         qadr=sm.qpos_adr[None],
         dadr=sm.dof_adr[None],
-        ctrl_ids=np.r_[compiled.input_actuator, compiled.servo_actuators][None].astype(np.int64),
-        servo_targets=compiled.servo_targets.astype(float),
+        ctrl_ids=np.r_[physics.input_actuator, physics.servo_actuators][None].astype(np.int64),
+        servo_targets=physics.servo_targets.astype(float),
         state_map=sm,
         rate_joints=np.array([list(sm.dof_adr).index(d) for d in sm.rate_dofs], dtype=np.int64),
     )

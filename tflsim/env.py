@@ -19,7 +19,24 @@ import numpy as np
 from controllers.tfl import TFLController
 from models import PhysicsOptions, VehiclePhysics, get_vehicle
 from paths import Path, get_path
-from tflsim.result import Result, build_result
+from paths.compiled import path_data
+from tflsim import compiled_loop as loop
+from tflsim.compiled_env import (
+    ARC,
+    CODE,
+    DIST,
+    PROGRESS,
+    REWARD,
+    SLIP,
+    TIME_LIMIT,
+    Y_X,
+    Y_Y,
+    T,
+)
+from tflsim.compiled_loop import generated
+from tflsim.compiled_run import REASONS, Plant, joint_plant, own_model_plant
+from tflsim.env_batch import EnvBatch, EnvTask, projection_of
+from tflsim.result import Result, RowLog, build_result
 from tflsim.rollout import Rollout
 from tflsim.scenarios import get_scenario
 from tflsim.simulation import InitialCondition
@@ -30,6 +47,14 @@ DEFAULT_PATHS = {
     "car": "indy",
     "hovercraft": "ontario",
     "trailer": "sine",
+}
+
+
+#: Why an episode of the compiled step ended, by its code (the Python step's words).
+ENV_REASONS = {
+    **REASONS,
+    loop.SINGULAR: "state left its valid set (singular) at t = {t:.3f} s",
+    TIME_LIMIT: "time limit",
 }
 
 
@@ -98,6 +123,9 @@ class PathFollowingEnv(gym.Env):
       include_state, include_transverse: observation parts.
       render_mode: ``"rgb_array"`` (MuJoCo's offscreen renderer, a top view following the
         vehicle) or ``"rerun"`` (each episode written to ``rrd_path``, formatted with ``episode``).
+      compiled: step in compiled code (:mod:`tflsim.compiled_env`: one call a step, about 20x
+        faster, the same numbers to 1e-9) or in Python (``False``); ``None``: compiled where it
+        applies (the mujoco backend, no scenario, a path with compiled geometry).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "rerun"], "render_fps": 30}
@@ -125,6 +153,7 @@ class PathFollowingEnv(gym.Env):
         render_mode: str | None = None,
         rrd_path: str = "tflsim-episode-{episode}.rrd",
         render_size: tuple[int, int] = (480, 640),
+        compiled: bool | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
@@ -168,6 +197,55 @@ class PathFollowingEnv(gym.Env):
         self.episode = 0
         self._renderer = None
         self._ended = True
+        self._batch = self._compiled_batch(compiled, scenario)
+
+    def _compiled_batch(self, compiled: bool | None, scenario: str) -> EnvBatch | None:
+        """The compiled step's batch of one, or ``None`` for the Python step.
+
+        Raises:
+          ValueError: ``compiled=True`` where the compiled step does not apply (names why).
+        """
+        why = ""
+        if self.rollout.plant.backend != "mujoco":
+            why = "the ode backend steps in Python"
+        elif self.rollout.disturbances.parts:
+            why = f"scenario {scenario!r} acts in the Python step"
+        else:
+            try:
+                data = path_data(self.path)
+            except TypeError as error:
+                why = str(error)
+        if why:
+            if compiled:
+                raise ValueError(f"compiled=True does not apply here: {why}; pass compiled=None or False")
+            return None
+        if compiled is False:
+            return None
+        relative_degree = 3 if self.vehicle.name == "trailer" else None
+        task = EnvTask(
+            vehicle=self.vehicle,
+            path=self.path,
+            path_data=data,
+            module=generated(self.vehicle.spec, relative_degree),
+            period=self.control_period,
+            weights=self.weights,
+            time_limit=self.time_limit,
+            lookahead=self.lookahead,
+            curvature=(self._curvature_s, self._curvature),
+            observe_xi=self._transverse.law.relative_degree if self._transverse else 0,
+            observe_state=self.include_state,
+            max_slip_ratio=self.rollout.max_slip_ratio,
+        )
+        return EnvBatch(task, self._plant_now(), rows=1024)
+
+    def _plant_now(self) -> Plant:
+        """The rollout's model and data, for the compiled step."""
+        plant = self.rollout.plant
+        if plant.fleet is not None:
+            return joint_plant(plant.fleet, plant.data if hasattr(plant, "data") else mujoco.MjData(plant.fleet.model))
+        return own_model_plant(
+            plant.physics, plant.data if hasattr(plant, "data") else mujoco.MjData(plant.physics.model)
+        )
 
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
@@ -196,14 +274,30 @@ class PathFollowingEnv(gym.Env):
         self._ended, self._reason, self._failed = False, "", False
         self._measured = self.rollout.measured_state()
         self._previous_output = None
+        if self._batch is not None:
+            self._batch.use(self._plant_now())
+            self._batch.start(np.array([0]), self.rollout.x[None], projections=[self.rollout.projection])
+            return self._batch.obs[0].copy(), self._info_compiled("", self._batch.report[0].tolist())
         return self._observation(), self._info("")
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self._ended:
             raise RuntimeError("the episode has ended; call reset() first")
-        value = float(np.asarray(action, dtype=float).reshape(-1)[0])
-        if not np.isfinite(value):
+        # A (1,) array's item() is the fast path (a step's Python costs count against the physics).
+        value = action.item() if isinstance(action, np.ndarray) and action.size == 1 else None
+        value = float(np.asarray(action, dtype=float).reshape(-1)[0]) if value is None else float(value)
+        if not math.isfinite(value):
             raise ValueError(f"action {value!r} is not a finite number; the episode goes on from its last state")
+        batch = self._batch
+        if batch is not None:  # the compiled step (tflsim.env_batch): one call
+            batch.u[0] = value
+            batch.step()
+            report = batch.report[0].tolist()  # one conversion for every number read below
+            if report[CODE] != loop.RUNNING:
+                self._end_compiled(int(report[CODE]), report)
+            terminated = self._ended and self._failed
+            info = self._info_compiled(self._reason, report)
+            return batch.obs[0].copy(), report[REWARD], terminated, self._ended and not terminated, info
         u = min(max(value, -self.vehicle.input_limit), self.vehicle.input_limit)
         before = self.rollout.progress
         reason = self.rollout.apply(u)
@@ -232,18 +326,59 @@ class PathFollowingEnv(gym.Env):
             self._finish_recording()
         return self._observation(), float(reward), terminated, truncated, self._info(reason)
 
+    def _end_compiled(self, code: int, report: list[float]) -> None:
+        """The compiled step's episode ended with ``code``."""
+        self._ended = True
+        self._reason = ENV_REASONS[code].format(t=report[T], e=abs(report[DIST]), slip=report[SLIP])
+        self._failed = code not in (loop.FINISHED, TIME_LIMIT)
+        self._finish_recording()
+
+    def _info_compiled(self, reason: str, report: list[float]) -> dict[str, Any]:
+        """:meth:`_info` from the compiled step's ``report`` (its row as a list)."""
+        x = self._batch.x[0].copy()
+        return {
+            "state": x,
+            "true_state": x.copy(),
+            "time": report[T],
+            "s": report[ARC],
+            "progress": report[PROGRESS],
+            "cross_track_error": report[DIST],
+            "measured_speed_factor": 1.0,
+            "projection": projection_of(report, self.path),
+            "output": np.array((report[Y_X], report[Y_Y])),
+            "reason": reason,
+        }
+
+    def _true_state(self) -> np.ndarray:
+        return self._batch.x[0] if self._batch is not None else self.rollout.x
+
+    def _log(self) -> RowLog:
+        """The episode's rows so far."""
+        if self._batch is None:
+            return self.rollout.log
+        return RowLog.from_table(self.vehicle.n, self._batch.row_table())
+
     def episode_result(self) -> Result:
         """The episode so far as a :class:`~tflsim.result.Result` (the simulator's type)."""
+        extra_row = None
+        if not self._ended:
+            extra_row = self.rollout.row(math.nan) if self._batch is None else self._current_row()
         return build_result(
-            self.rollout.log,
+            self._log(),
             self.path,
             target_progress=self.path.length if self.path.closed else self.rollout.target_progress,
             started_on_path=self.initial.on_path,
             status="failed" if self._failed else "ok",
             reason=self._reason or "running",
             wall_time=math.nan,
-            extra_row=None if self._ended else self.rollout.row(math.nan),
+            extra_row=extra_row,
         )
+
+    def _current_row(self) -> tuple:
+        """:meth:`tflsim.rollout.Rollout.row` of the compiled step's state, with no input."""
+        b = self._batch
+        t = int(b.steps[0]) * self.control_period
+        return t, b.x[0], math.nan, b.dist[0], b.progress[0], False, False, b.slip[0], b.y[0], b.s_last[0], ()
 
     # ------------------------------------------------------------------ observation
     def _observation(self) -> np.ndarray:
@@ -314,9 +449,10 @@ class PathFollowingEnv(gym.Env):
             self._camera.elevation, self._camera.azimuth = -90.0, 90.0
             self._camera.distance = 6.0 * float(model.stat.extent)
         physics, data = self._render_physics, self._render_data
-        physics.state_map.write(data, self.rollout.x, np.zeros(self.vehicle.n))
+        x = self._true_state()
+        physics.state_map.write(data, x, np.zeros(self.vehicle.n))
         mujoco.mj_forward(physics.model, data)
-        y = self.vehicle.output(self.rollout.x)
+        y = self.vehicle.output(x)
         self._camera.lookat[:] = [y[0], y[1], 0.0]
         self._renderer.update_scene(data, camera=self._camera)
         self._draw_path(y, radius=self._camera.distance)
@@ -343,7 +479,7 @@ class PathFollowingEnv(gym.Env):
             scene.ngeom += 1
 
     def _finish_recording(self) -> None:
-        if self.render_mode != "rerun" or not getattr(self, "initial", None) or len(self.rollout.log) == 0:
+        if self.render_mode != "rerun" or not getattr(self, "initial", None) or len(self._log()) == 0:
             return
         if getattr(self, "_recorded_episode", None) == self.episode:
             return

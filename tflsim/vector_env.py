@@ -25,10 +25,12 @@ from controllers.synthesis import abstract_law
 from models import PhysicsOptions, get_vehicle
 from paths import Path, get_path
 from paths.compiled import path_data
-from paths.projection import cold_project
+from tflsim import compiled_loop as loop
+from tflsim.compiled_env import TIME_LIMIT
 from tflsim.compiled_loop import generated
-from tflsim.compiled_run import Plant, fleet_plant
+from tflsim.compiled_run import fleet_plant
 from tflsim.env import DEFAULT_PATHS, curvature_table
+from tflsim.env_batch import EnvBatch, EnvTask
 from tflsim.simulation import InitialCondition
 
 
@@ -72,34 +74,36 @@ class PathFollowingVectorEnv(VectorEnv):
         self.path = get_path(path if path is not None else DEFAULT_PATHS.get(vehicle, self.vehicle.spec.analysis_path))
         self.control_period = control_period
         relative_degree = 3 if vehicle == "trailer" else None
-        self._module = generated(self.vehicle.spec, relative_degree)
-        self._r = abstract_law(self.vehicle.spec, relative_degree)[0].relative_degree
+        r = abstract_law(self.vehicle.spec, relative_degree)[0].relative_degree
         self._physics = dataclasses.replace(physics, actuation="joint")
-        self._substeps = max(1, round(control_period / self._physics.timestep))
-        self._path_data = path_data(self.path)
-        self._params = np.array(list(self.vehicle.params.values()), dtype=float)
         on_path = InitialCondition().resolve(self.vehicle, self.path)
         nominal = float(np.linalg.norm(self.vehicle.output_velocity(on_path)))
         self.lookahead = np.asarray(lookahead if lookahead is not None else [0.0, 1.0, 2.0, 4.0] * np.array(nominal))
-        self._curvature_s, self._curvature = curvature_table(self.path)
         self.time_limit = time_limit if time_limit is not None else 1.5 * self.path.length / nominal
         self.offset_range, self.heading_range, self.random_start = offset_range, heading_range, random_start
         self.weights = (progress_weight, error_weight, effort_weight)
-        self._lower, self._upper = self.vehicle.state_bounds()
         limit = self.vehicle.input_limit
-        r = self._r
         self.single_action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
         self.single_observation_space = gym.spaces.Box(
             -np.inf, np.inf, shape=(3 + len(self.lookahead) + r,), dtype=np.float64
         )
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self._time = np.zeros(num_envs)
-        self._previous = np.zeros((num_envs, 2))
-        self._fresh = np.ones(num_envs, dtype=bool)
-        self._autoreset = np.zeros(num_envs, dtype=bool)
+        self._task = EnvTask(
+            vehicle=self.vehicle,
+            path=self.path,
+            path_data=path_data(self.path),
+            module=generated(self.vehicle.spec, relative_degree),
+            period=control_period,
+            weights=self.weights,
+            time_limit=self.time_limit,
+            lookahead=np.asarray(self.lookahead, dtype=float),
+            curvature=curvature_table(self.path),
+            observe_xi=r,
+            observe_state=False,
+        )
         self.threads = threads
-        self._shards: list[tuple[slice, Plant]] | None = None
+        self._batches: list[tuple[slice, EnvBatch]] | None = None
         self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
 
     def _draw(self, which: np.ndarray, options: dict[str, Any]) -> np.ndarray:
@@ -128,45 +132,22 @@ class PathFollowingVectorEnv(VectorEnv):
             raise ValueError(f"reset options {sorted(unknown)} unknown; use s, offset or heading_offset (each (N,))")
         which = np.arange(self.num_envs)
         self._start(self._draw(which, options), which)
-        self._time[:] = 0.0
-        self._fresh[:] = True
-        self._autoreset[:] = False
-        return self._observations(), {}
+        return self._gather("obs"), {}
 
     def step(self, actions: np.ndarray):
         u = np.asarray(actions, dtype=float).reshape(self.num_envs)
         if not np.all(np.isfinite(u)):
             raise ValueError("actions must be finite numbers")
-        limit = self.vehicle.input_limit
-        u = np.clip(u, -limit, limit)
-        restarting = np.flatnonzero(self._autoreset)
-        before = self.progress.copy()
-        active = ~self._autoreset
-        self._map(lambda shard: self._advance(shard, u, active))
-        for i in np.flatnonzero(self._cold):  # the warm start failed: the cold search, as Rollout does
-            self._project(i)
-        self._time += self.control_period
+        restarting = np.flatnonzero(self._gather("code") != loop.RUNNING)
+        for rows, batch in self._batches:
+            batch.u[:] = u[rows]
+        self._map(lambda shard: shard[1].step())
         if len(restarting):  # gymnasium's next-step autoreset: these start over instead
             self._start(self._draw(restarting, {}), restarting)
-            self._time[restarting] = 0.0
-            self._fresh[restarting] = True
-        w_progress, w_error, w_effort = self.weights
-        e = self.distance
-        reward = w_progress * (self.progress - before) - (w_error * e * e + w_effort * u * u) * self.control_period
-        x = self.x
-        terminated = (
-            (np.abs(e) >= self.path.tube_radius) | np.any(x < self._lower, axis=1) | np.any(x > self._upper, axis=1)
-        )
-        terminated |= ~np.all(np.isfinite(x), axis=1)
-        truncated = self._time >= self.time_limit - 1e-9
-        if not self.path.closed:  # the far end of an open path
-            truncated |= self._s_last >= self.path.length - 1e-9
-        reward[restarting] = 0.0
-        terminated[restarting] = False
-        truncated[restarting] = False
-        truncated &= ~terminated
-        self._autoreset = terminated | truncated
-        return self._observations(), reward, terminated, truncated, {}
+        code = self._gather("code")
+        terminated = (code != loop.RUNNING) & (code != loop.FINISHED) & (code != TIME_LIMIT)
+        truncated = (code == loop.FINISHED) | (code == TIME_LIMIT)
+        return self._gather("obs"), self._gather("reward"), terminated, truncated, {}
 
     def _start(self, x: np.ndarray, which: np.ndarray) -> None:
         """Put vehicles ``which`` at states ``x`` (k, n), moving as the twin does, projected afresh.
@@ -174,74 +155,36 @@ class PathFollowingVectorEnv(VectorEnv):
         Raises:
           ValueError: a start outside the path's tube.
         """
-        if self._shards is None:  # the fleet models, built at the first reset, one per thread
+        if self._batches is None:  # the fleet models, built at the first reset, one per thread
             count = self.num_envs
             parts = [p for p in np.array_split(np.arange(count), min(self.threads, count)) if len(p)]
-            self._shards = [
+            self._batches = [
                 (
                     slice(int(p[0]), int(p[-1]) + 1),
-                    fleet_plant(self.vehicle, np.repeat(x[:1], len(p), axis=0), self._physics),
+                    EnvBatch(self._task, fleet_plant(self.vehicle, np.repeat(x[:1], len(p), axis=0), self._physics)),
                 )
                 for p in parts
             ]
-            sm = self._shards[0][1].state_map
-            self._tables = (sm.joint_of_state, sm.state_of_joints, sm.position_states, sm.rate_states,
-                            self._shards[0][1].rate_joints)  # fmt: skip
-            self.x, self.y = np.zeros((count, self.vehicle.n)), np.zeros((count, 2))
-            self.u_path, self.distance, self.progress = np.zeros(count), np.zeros(count), np.zeros(count)
-            self._s_last, self.segment = np.zeros(count), np.zeros(count, dtype=np.int64)
-            self._at_end, self._cold = np.zeros(count, dtype=np.bool_), np.zeros(count, dtype=np.bool_)
-            self._targets = np.zeros((count, self._shards[0][1].qadr.shape[1]))
         xdot = np.array([self.vehicle.xdot(xi, 0.0) for xi in x])
-        for rows, p in self._shards:
+        for rows, batch in self._batches:
             mine = (which >= rows.start) & (which < rows.stop)
-            p.fleet.set_states(p.data, x[mine], xdot[mine], which[mine] - rows.start)
-        self.x[which] = x
-        for i, xi in zip(which, x):
-            self.y[i] = self.vehicle.output(xi)
-            self._project(i, start=True)
+            if mine.any():
+                local = which[mine] - rows.start
+                batch.plant.fleet.set_states(batch.plant.data, x[mine], xdot[mine], local)
+                batch.start(local, x[mine])
 
-    def _project(self, i: int, *, start: bool = False) -> None:
-        """The cold projection of vehicle ``i``'s output point, and its progress (reset at a start)."""
-        p = cold_project(self.path, float(self.y[i, 0]), float(self.y[i, 1]))
-        if start and abs(p.distance) >= self.path.tube_radius:
-            raise ValueError("a start is outside the path's tube; start closer")
-        self.u_path[i], self.segment[i], self.distance[i], self._at_end[i] = p.u, p.segment, p.distance, p.at_end
-        self.progress[i] = 0.0 if start else self.progress[i] + self.path.travelled(self._s_last[i], p.s)
-        self._s_last[i] = p.s
+    def _gather(self, name: str) -> np.ndarray:
+        """The batches' array ``name`` over all sub-environments, (N, ...)."""
+        arrays = [getattr(batch, name) for _, batch in self._batches]
+        return arrays[0].copy() if len(arrays) == 1 else np.concatenate(arrays)
 
     def _map(self, job) -> None:
         """``job(shard)`` for every shard, on the threads (the compiled calls hold no GIL)."""
         if self._pool is None:
-            for shard in self._shards:
+            for shard in self._batches:
                 job(shard)
         else:
-            list(self._pool.map(job, self._shards))
-
-    def _advance(self, shard: tuple[slice, Plant], u: np.ndarray, active: np.ndarray) -> None:
-        rows, p = shard
-        P, S, pos_states, rate_states, rate_joints = self._tables
-        self._module.env_advance(
-            p.model._address, p.data._address, p.data.qpos, p.data.qvel, p.data.ctrl, p.qadr, p.dadr, p.ctrl_ids,
-            P, S, pos_states, rate_states, rate_joints, self._path_data, self._params, self._physics.timestep,
-            self._substeps, u[rows], active[rows], self.u_path[rows], self.segment[rows], self.distance[rows],
-            self._at_end[rows], self.y[rows], self.progress[rows], self._s_last[rows], self._targets[rows],
-            self.x[rows], self._cold[rows],
-        )  # fmt: skip
-
-    def _observations(self) -> np.ndarray:
-        obs = np.empty((self.num_envs, self.single_observation_space.shape[0]))
-
-        def observe(shard: tuple[slice, Plant]) -> None:
-            rows = shard[0]
-            self._module.env_observe(
-                self.x[rows], self._path_data, self._params, self.u_path[rows], self.segment[rows],
-                self.distance[rows], self.y[rows], self._previous[rows], self._fresh[rows], self.control_period,
-                self.lookahead, self._curvature_s, self._curvature, obs[rows],
-            )  # fmt: skip
-
-        self._map(observe)
-        return obs
+            list(self._pool.map(job, self._batches))
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._pool is not None:

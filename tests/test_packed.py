@@ -1,0 +1,78 @@
+"""tflsim.packed: a compiled call whose arrays travel as one table of addresses gets the very arrays."""
+
+import importlib.util
+import inspect
+
+import numpy as np
+import pytest
+
+from paths import get_path
+from paths.compiled import eval2, path_data
+from tflsim.packed import pack, unpack_source
+
+ARGUMENTS = (("k", "int"), ("w", "float"), ("a", "f8_2"), ("ids", "i4_1"), ("mask", "b1_1"), ("path", "path"),
+             ("out", "f8_1"))  # fmt: skip
+
+
+def target(k, w, a, ids, mask, path, out):
+    """Reads every argument and writes ``out``: a packed call must equal a direct one exactly."""
+    total = 0.0
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            total += a[i, j] * (i + 1) * (j + 2)
+    for i in range(len(ids)):
+        total += ids[i] * (2.0 if mask[i] else -1.0)
+    px, py, _, _, _, _ = eval2(path, 0.3 * path.period, 0)
+    out[0], out[1], out[2], out[3] = total * w + k, px, py, path.length + path.tube_radius + path.closed
+    a[0, 0] = -1.0  # writes reach the caller's array
+    return k + 1
+
+
+def _compiled(folder):
+    """``target`` and its packed wrapper, in a module file of their own (numba caches beside it)."""
+    source = "\n".join(
+        [
+            "import numba\nimport numpy as np\nfrom paths.compiled import PathData, eval2",
+            "from tflsim.packed import as_pointer\n",
+            "@numba.njit\n" + inspect.getsource(target),
+            unpack_source("target_packed", "target", ARGUMENTS),
+        ]
+    )
+    file = folder / "packed_probe.py"
+    file.write_text(source)
+    spec = importlib.util.spec_from_file_location("packed_probe", file)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.target, module.target_packed
+
+
+def test_a_packed_call_equals_the_direct_call(tmp_path):
+    direct, packed = _compiled(tmp_path)
+    rng = np.random.default_rng(0)
+    values = {
+        "k": 7, "w": 0.25, "a": rng.normal(size=(3, 5)), "ids": np.array([4, -2, 9], dtype=np.int32),
+        "mask": np.array([True, False, True]), "path": path_data(get_path("indy")), "out": np.zeros(4),
+    }  # fmt: skip
+    expected_a = values["a"].copy()
+    expected_out = np.zeros(4)
+    assert direct(7, 0.25, expected_a, values["ids"], values["mask"], values["path"], expected_out) == 8
+    table, scalars = pack(ARGUMENTS, values)
+    assert packed(table, scalars) == 8
+    np.testing.assert_array_equal(values["out"], expected_out)
+    np.testing.assert_array_equal(values["a"], expected_a)
+    assert values["a"][0, 0] == -1.0
+
+
+@pytest.mark.parametrize(
+    ("name", "bad"),
+    [("a", np.zeros((3, 5), dtype=np.float32)), ("a", np.zeros((5, 3)).T), ("ids", np.zeros(3, dtype=np.int64)),
+     ("a", np.zeros(15))],
+)  # fmt: skip
+def test_pack_names_an_argument_of_the_wrong_kind(name, bad):
+    values = {
+        "k": 1, "w": 1.0, "a": np.zeros((3, 5)), "ids": np.zeros(3, dtype=np.int32), "mask": np.zeros(3, dtype=bool),
+        "path": path_data(get_path("circle:radius=5")), "out": np.zeros(4),
+    }  # fmt: skip
+    values[name] = bad
+    with pytest.raises(TypeError, match=f"packed argument '{name}' must be a C-contiguous"):
+        pack(ARGUMENTS, values)

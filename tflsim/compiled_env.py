@@ -1,0 +1,265 @@
+"""The gymnasium environments' step compiled: physics, checks, projection, reward, episode end and
+observation of N sub-environments in one call (:class:`tflsim.env_batch.EnvBatch` drives it).
+
+Like :func:`tflsim.compiled_loop.run`, :func:`env_step` and :func:`env_finish` are templates:
+:func:`tflsim.compiled_loop.loop_source` copies them into each vehicle's generated module,
+where ``law``, ``xdot``, ``output``, ``output_velocity`` and ``mj_step`` are the vehicle's own,
+with a packed wrapper each (:mod:`tflsim.packed`) so that a call costs two arguments.
+
+They repeat :meth:`tflsim.env.PathFollowingEnv.step` on :class:`tflsim.rollout.Rollout` (tests
+compare them): the row logged before the step, the servo slip and MuJoCo's warnings, the warm
+projection, then the checks in the same order (diverged, left the tube or went back past the
+start, state out of its valid set; then an open path's end and the time limit), the reward and
+the observation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from paths.compiled import distance_jet, eval2, s_at
+from tflsim.compiled_loop import (
+    BACK_PAST_START,
+    FINISHED,
+    LEFT_TUBE,
+    NEEDS_COLD,
+    RUNNING,
+    SINGULAR,
+    SITE,
+    follow,
+    read_state,
+    servo_targets_of,
+    settle,
+    warning_state,
+)
+
+#: A sub-environment's code beyond the loop's: truncated at its time limit.
+TIME_LIMIT = 9
+#: Indices of ``config`` (float64): physics step (s), control period (s), input limit, reward
+#: weights (progress, error, effort), time limit (s).
+TIMESTEP, PERIOD, LIMIT, W_PROGRESS, W_ERROR, W_EFFORT, TIME_LIMIT_S = range(7)
+#: Indices of ``flags`` (int64): actuation mode, physics steps a period, observe the transverse
+#: coordinates (their count, else 0), observe the state (1/0), score the pending ones (1/0).
+MODE, SUBSTEPS, OBSERVE_XI, OBSERVE_STATE, SCORE = range(5)
+#: Columns of ``report`` (N, 14), what a one-vehicle env reads back in one ``tolist()``: time (s),
+#: arc length of the foot (m), progress (m), signed distance (m), the foot's path parameter and
+#: segment, at an open path's end (1/0), foot point (m), output point (m), reward, code, slip (m/s).
+REPORT_COLUMNS = ("T", "ARC", "PROGRESS", "DIST", "U_PATH", "SEGMENT", "AT_END", "FOOT_X", "FOOT_Y", "Y_X", "Y_Y",
+                  "REWARD", "CODE", "SLIP")  # fmt: skip
+(T, ARC, PROGRESS, DIST, U_PATH, SEGMENT, AT_END, FOOT_X, FOOT_Y, Y_X, Y_Y, REWARD, CODE, SLIP) = range(14)
+#: Added to env_step's count of cold projections when its row log is nearly full.
+ROWS_FULL = 1 << 20
+#: Length of ``scratch`` (float64), the compiled step's work space (at least n + 1 and 16 + r).
+SCRATCH = 32
+
+# Bound in each generated module (the vehicle's own functions and sizes); placeholders here.
+law = output = output_velocity = mj_step = None
+R = JET = 0
+
+#: The parameters of env_step and env_finish, for :func:`tflsim.packed.pack` (kind per parameter).
+ARGUMENTS = (
+    ("m", "int"), ("d", "int"), ("qpos", "f8_1"), ("qvel", "f8_1"), ("qacc", "f8_1"), ("ctrl", "f8_1"),
+    ("act_vel", "f8_1"), ("warnings", "i4_1"), ("qadr", "i8_2"), ("dadr", "i8_2"), ("ctrl_ids", "i8_2"),
+    ("servo_targets", "f8_1"), ("P", "f8_2"), ("S", "f8_2"), ("pos_states", "i8_1"), ("rate_states", "i8_1"),
+    ("rate_joints", "i8_1"), ("path", "path"), ("params", "f8_1"), ("lower", "f8_1"), ("upper", "f8_1"),
+    ("lookahead", "f8_1"), ("curve_s", "f8_1"), ("curve_k", "f8_1"), ("config", "f8_1"), ("flags", "i8_1"),
+    ("u", "f8_1"), ("steps", "i8_1"), ("u_path", "f8_1"), ("seg", "i8_1"), ("dist", "f8_1"), ("at_end", "b1_1"),
+    ("y", "f8_2"), ("progress", "f8_1"), ("s_last", "f8_1"), ("before", "f8_1"),
+    ("open_target", "f8_1"), ("slip_limit", "f8_1"), ("slip", "f8_1"), ("tg", "f8_2"), ("x", "f8_2"),
+    ("previous", "f8_2"), ("fresh", "b1_1"), ("code", "i8_1"), ("reward", "f8_1"), ("pending", "b1_1"),
+    ("obs", "f8_2"), ("rows", "f8_2"), ("row_count", "i8_1"), ("report", "f8_2"), ("scratch", "f8_1"),
+)  # fmt: skip
+
+
+def log_row(i, t, u, x, dist, progress, slip, y, s_last, rows, row_count):
+    """Vehicle ``i``'s row into ``rows[row_count[0]]`` in :class:`tflsim.result.RowLog`'s columns
+    (no transverse coordinates), if ``rows`` has room (a batch without rows has none)."""
+    k = row_count[0]
+    if k >= rows.shape[0]:
+        return
+    row, n = rows[k], x.shape[1]
+    row[0], row[1], row[2], row[3] = t, u, dist[i], progress[i]
+    row[4], row[5], row[6], row[7] = 0.0, 0.0, slip[i], s_last[i]
+    row[8 : 8 + n] = x[i]
+    row[8 + n], row[9 + n] = y[i, 0], y[i, 1]
+    row_count[0] = k + 1
+
+
+def score(
+    i, path, lower, upper, config, u, steps, dist, at_end, progress, s_last, before, open_target, x, code, reward
+):
+    """Vehicle ``i``'s episode end into ``code[i]`` (``RUNNING`` if it goes on) and its reward."""
+    c = code[i]
+    diverged = c != RUNNING
+    if not diverged:
+        if abs(dist[i]) >= path.tube_radius:
+            c = LEFT_TUBE
+        elif at_end[i] and s_last[i] < path.length / 2:
+            c = BACK_PAST_START
+        else:
+            for j in range(x.shape[1]):
+                if x[i, j] < lower[j] or x[i, j] > upper[j]:
+                    c = SINGULAR
+    if c == RUNNING:
+        if not path.closed and (progress[i] >= open_target[i] - 1e-9 or (at_end[i] and s_last[i] >= path.length / 2)):
+            c = FINISHED
+        elif steps[i] * config[PERIOD] >= config[TIME_LIMIT_S] - 1e-9:
+            c = TIME_LIMIT
+    terminated = c != RUNNING and c != FINISHED and c != TIME_LIMIT
+    e = dist[i] if not terminated or math.isfinite(dist[i]) else 0.0
+    reward[i] = (
+        config[W_PROGRESS] * (progress[i] - before[i])
+        - (config[W_ERROR] * e * e + config[W_EFFORT] * u[i] * u[i]) * config[PERIOD]
+    )
+    code[i] = c
+
+
+def observe(
+    i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, x, previous, fresh, obs, report,
+    scratch,
+):  # fmt: skip
+    """Vehicle ``i``'s observation into ``obs[i]`` (:class:`tflsim.env.PathFollowingEnv`'s table):
+    cross-track error, heading error, speed (the output point's motion over the last period, or its
+    model velocity on a fresh start), the curvature at ``lookahead`` (L,) m ahead from the table
+    ``(curve_s, curve_k)``, the transverse coordinates (non-finite ones as 0), the state; and the
+    foot point into ``report[i]`` (``scratch``: work space, no allocation per call)."""
+    jet, velocity, point, out = scratch[:10], scratch[10:12], scratch[12:14], scratch[14 : 16 + R]
+    output(x[i], params, point)
+    output_velocity(x[i], params, velocity)
+    px, py, dx, dy, _, _ = eval2(path, u_path[i], seg[i])
+    report[i, FOOT_X], report[i, FOOT_Y] = px, py
+    norm = math.hypot(dx, dy)
+    tx, ty = dx / norm, dy / norm
+    obs[i, 0] = dist[i]
+    obs[i, 1] = math.atan2(tx * velocity[1] - ty * velocity[0], tx * velocity[0] + ty * velocity[1])
+    if fresh[i]:
+        obs[i, 2] = math.hypot(velocity[0], velocity[1])
+    else:
+        obs[i, 2] = math.hypot(point[0] - previous[i, 0], point[1] - previous[i, 1]) / period
+    previous[i, 0], previous[i, 1] = point[0], point[1]
+    fresh[i] = False
+    s = s_at(path, u_path[i])
+    for a in range(len(lookahead)):
+        ahead = s + lookahead[a]
+        ahead = ahead % path.length if path.closed else min(max(ahead, 0.0), path.length)
+        # np.interp, by hand: numba's costs ~0.2 us a call here.
+        j = min(max(np.searchsorted(curve_s, ahead, side="right") - 1, 0), len(curve_s) - 2)
+        slope = (curve_k[j + 1] - curve_k[j]) / (curve_s[j + 1] - curve_s[j])
+        obs[i, 3 + a] = slope * (ahead - curve_s[j]) + curve_k[j]
+    k = 3 + len(lookahead)
+    if flags[OBSERVE_XI] > 0:
+        distance_jet(path, u_path[i], seg[i], dist[i], jet)
+        law(x[i], params, jet[:JET], out)
+        for j in range(R):
+            obs[i, k + j] = out[j] if math.isfinite(out[j]) else 0.0
+        k += R
+    if flags[OBSERVE_STATE] > 0:
+        for j in range(x.shape[1]):
+            obs[i, k + j] = x[i, j]
+
+
+def report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, y, reward, code, slip, report):
+    """Vehicle ``i``'s numbers into ``report[i]`` (its foot point is written by :func:`observe`)."""
+    r = report[i]
+    r[T], r[ARC], r[PROGRESS], r[DIST] = steps[i] * period, s_last[i], progress[i], dist[i]
+    r[U_PATH], r[SEGMENT], r[AT_END] = u_path[i], seg[i], 1.0 if at_end[i] else 0.0
+    r[Y_X], r[Y_Y], r[REWARD], r[CODE], r[SLIP] = y[i, 0], y[i, 1], reward[i], code[i], slip[i]
+
+
+def conclude(
+    i, scored, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u, steps, u_path, seg, dist,
+    at_end, y, progress, s_last, before, open_target, slip, x, previous, fresh, code, reward, obs, rows, row_count,
+    report, scratch,
+):  # fmt: skip
+    """Vehicle ``i`` after its step (``scored``; else a fresh start): its episode end and reward,
+    observation, report, and the row of the state an episode ended in (with no input)."""
+    period = config[PERIOD]
+    if scored:
+        score(i, path, lower, upper, config, u, steps, dist, at_end, progress, s_last, before, open_target, x, code,
+              reward)  # fmt: skip
+    observe(i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, x, previous, fresh, obs,
+            report, scratch)  # fmt: skip
+    report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, y, reward, code, slip, report)
+    if scored and code[i] != RUNNING:
+        log_row(i, steps[i] * period, math.nan, x, dist, progress, slip, y, s_last, rows, row_count)
+
+
+def env_step(
+    m, d, qpos, qvel, qacc, ctrl, act_vel, warnings, qadr, dadr, ctrl_ids, servo_targets, P, S, pos_states,
+    rate_states, rate_joints, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u, steps,
+    u_path, seg, dist, at_end, y, progress, s_last, before, open_target, slip_limit, slip, tg, x, previous,
+    fresh, code, reward, pending, obs, rows, row_count, report, scratch,
+):  # fmt: skip
+    """One control period of every running sub-environment (``code[i] == RUNNING``) under inputs
+    ``u`` (N,) (clipped here to the input limit); the others come to rest. Scores and observes
+    each, except those whose warm projection failed: they get ``code[i] = NEEDS_COLD`` (the caller
+    projects them cold, marks them ``pending`` and calls :func:`env_finish`). Returns their count,
+    plus ``ROWS_FULL`` when ``rows`` has no room for the next step's two rows (the caller grows it)."""
+    count, n = qadr.shape[0], x.shape[1]
+    mode, period, limit = flags[MODE], config[PERIOD], config[LIMIT]
+    xd, uu = scratch[:n], scratch[n : n + 1]  # the physics phase's work space (observe reuses it later)
+    for i in range(count):
+        u[i] = min(max(u[i], -limit), limit)
+        before[i] = progress[i]
+        if code[i] == RUNNING:
+            log_row(i, steps[i] * period, u[i], x, dist, progress, slip, y, s_last, rows, row_count)
+    for _ in range(flags[SUBSTEPS]):
+        for i in range(count):
+            if mode == SITE:
+                ctrl[ctrl_ids[i, 0]] = u[i]
+                continue
+            read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
+            if code[i] == RUNNING:
+                servo_targets_of(x[i], params, u[i], P, rate_states, rate_joints, config[TIMESTEP], xd, uu, tg[i])
+            else:
+                tg[i, :] = 0.0  # a finished sub-environment comes to rest until it restarts
+            for j in range(qadr.shape[1]):
+                ctrl[ctrl_ids[i, j]] = tg[i, j]
+        mj_step(m, d)
+    warned, culprits = warning_state(mode, warnings, code, qacc, qvel, dadr)
+    cold = 0
+    for i in range(count):
+        if code[i] != RUNNING:
+            read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
+            continue
+        steps[i] += 1
+        why = settle(
+            mode, i, qpos, qvel, qacc, act_vel, qadr, dadr, ctrl_ids, servo_targets, S, pos_states, rate_states,
+            rate_joints, warned, culprits, slip_limit, tg, x, slip,
+        )  # fmt: skip
+        if why == RUNNING and not follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i):
+            why = NEEDS_COLD
+        code[i] = why
+        if why == NEEDS_COLD:
+            cold += 1
+            continue
+        conclude(
+            i, True, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u, steps, u_path, seg,
+            dist, at_end, y, progress, s_last, before, open_target, slip, x, previous, fresh, code, reward, obs, rows,
+            row_count, report, scratch,
+        )  # fmt: skip
+    if rows.shape[0] > 0 and row_count[0] + 2 > rows.shape[0]:
+        cold += ROWS_FULL
+    return cold
+
+
+def env_finish(
+    m, d, qpos, qvel, qacc, ctrl, act_vel, warnings, qadr, dadr, ctrl_ids, servo_targets, P, S, pos_states,
+    rate_states, rate_joints, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u, steps,
+    u_path, seg, dist, at_end, y, progress, s_last, before, open_target, slip_limit, slip, tg, x, previous,
+    fresh, code, reward, pending, obs, rows, row_count, report, scratch,
+):  # fmt: skip
+    """The rest of :func:`env_step` for the ``pending`` sub-environments (cleared here): scored
+    (``flags[SCORE]``: after a cold projection; else a fresh start, observed only) and observed."""
+    for i in range(qadr.shape[0]):
+        if pending[i]:
+            pending[i] = False
+            if flags[SCORE] > 0:
+                code[i] = RUNNING
+            conclude(
+                i, flags[SCORE] > 0, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u, steps,
+                u_path, seg, dist, at_end, y, progress, s_last, before, open_target, slip, x, previous, fresh, code,
+                reward, obs, rows, row_count, report, scratch,
+            )  # fmt: skip

@@ -1,0 +1,188 @@
+"""Sub-environments of one task in one MuJoCo model, stepped by one compiled call each step.
+
+:class:`EnvBatch` holds the per-vehicle arrays of :mod:`tflsim.compiled_env`, packed once
+(:mod:`tflsim.packed`) so a step costs one call with two arguments. The single environment
+(:class:`tflsim.env.PathFollowingEnv`) drives a batch of one on the vehicle's own model; the
+vector environment one batch per thread on fleet models.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from models import Vehicle
+from paths import Path
+from paths.compiled import PathData
+from paths.projection import Projection, cold_project
+from tflsim import compiled_env
+from tflsim import compiled_loop as loop
+from tflsim.compiled_env import AT_END, DIST, FOOT_X, FOOT_Y, SEGMENT, U_PATH
+from tflsim.compiled_run import Plant
+from tflsim.packed import as_kind, pack
+
+
+@dataclass(frozen=True)
+class EnvTask:
+    """What every sub-environment of an environment shares.
+
+    Attributes:
+      vehicle, path: what runs where; ``path_data`` the path packed for compiled code.
+      module: the vehicle's generated module (:func:`tflsim.compiled_loop.generated`).
+      period: control period, s. weights: reward weights (progress, error, effort).
+      time_limit: s. lookahead: (L,) m. curvature: (s, kappa) table, m and 1/m.
+      observe_xi: transverse coordinates observed (their count, else 0). observe_state: the state too.
+      max_slip_ratio: a servo slip above this fraction of the speed diverges.
+    """
+
+    vehicle: Vehicle
+    path: Path
+    path_data: PathData
+    module: object
+    period: float
+    weights: tuple[float, float, float]
+    time_limit: float
+    lookahead: np.ndarray
+    curvature: tuple[np.ndarray, np.ndarray]
+    observe_xi: int
+    observe_state: bool
+    max_slip_ratio: float = 0.1
+
+    @property
+    def observation_size(self) -> int:
+        """Length of one observation."""
+        return 3 + len(self.lookahead) + self.observe_xi + (self.vehicle.n if self.observe_state else 0)
+
+
+class EnvBatch:
+    """``N`` sub-environments of ``task`` on ``plant`` (its model holds N vehicles), all finished
+    until :meth:`start`; ``rows``: capacity of the row log (one vehicle only; 0: no log)."""
+
+    def __init__(self, task: EnvTask, plant: Plant, *, rows: int = 0) -> None:
+        count, n, vehicle = plant.qadr.shape[0], task.vehicle.n, task.vehicle
+        if rows and count != 1:
+            raise ValueError("a row log is kept for a batch of one vehicle only")
+        self.task, self.count = task, count
+        self.u, self.steps = np.zeros(count), np.zeros(count, dtype=np.int64)
+        self.u_path, self.seg, self.dist = np.zeros(count), np.zeros(count, dtype=np.int64), np.zeros(count)
+        self.at_end, self.fresh = np.zeros(count, dtype=np.bool_), np.ones(count, dtype=np.bool_)
+        self.y, self.previous = np.zeros((count, 2)), np.zeros((count, 2))
+        self.progress, self.s_last, self.before = np.zeros(count), np.zeros(count), np.zeros(count)
+        self.open_target, self.slip_limit, self.slip = np.zeros(count), np.zeros(count), np.zeros(count)
+        self.tg, self.x = np.zeros(plant.qadr.shape), np.zeros((count, n))
+        self.code = np.full(count, loop.FINISHED, dtype=np.int64)
+        self.reward, self.pending = np.zeros(count), np.zeros(count, dtype=np.bool_)
+        self.obs = np.zeros((count, task.observation_size))
+        self.rows, self.row_count = np.full((rows, 10 + n), np.nan), np.zeros(1, dtype=np.int64)
+        self.report, self.scratch = np.zeros((count, len(compiled_env.REPORT_COLUMNS))), np.zeros(compiled_env.SCRATCH)
+        lower, upper = vehicle.state_bounds()
+        sm = plant.state_map
+        self._constants = {
+            "P": sm.joint_of_state, "S": sm.state_of_joints, "pos_states": sm.position_states,
+            "rate_states": sm.rate_states, "rate_joints": plant.rate_joints, "path": task.path_data,
+            "params": np.array(list(vehicle.params.values()), dtype=float), "lower": lower, "upper": upper,
+            "lookahead": task.lookahead, "curve_s": task.curvature[0],
+            "curve_k": task.curvature[1],
+        }  # fmt: skip
+        timestep = plant.model.opt.timestep
+        self.config = np.array([timestep, task.period, vehicle.input_limit, *task.weights, task.time_limit])
+        substeps = max(1, round(task.period / timestep))
+        self.flags = np.array([plant.mode, substeps, task.observe_xi, int(task.observe_state), 0], dtype=np.int64)
+        self.use(plant)
+
+    def use(self, plant: Plant) -> None:
+        """Step ``plant`` from now on (e.g. a new ``MjData`` at a reset): repacks the call."""
+        self.plant = plant
+        data = plant.data
+        # MuJoCo's warning statistics are (lastinfo, number) int32 pairs: any non-zero one is a warning.
+        warnings = np.ctypeslib.as_array(
+            (np.ctypeslib.ctypes.c_int32 * (2 * len(data.warning.number))).from_address(
+                data.warning.lastinfo.ctypes.data
+            )
+        )
+        read_only = {
+            "qadr": plant.qadr, "dadr": plant.dadr, "ctrl_ids": plant.ctrl_ids, "servo_targets": plant.servo_targets,
+            **self._constants,
+        }  # fmt: skip
+        kinds = dict(compiled_env.ARGUMENTS)
+        arrays = {
+            name: value if kinds[name] == "path" else as_kind(kinds[name], value) for name, value in read_only.items()
+        }
+        arrays |= {
+            "m": plant.model._address, "d": data._address, "qpos": data.qpos, "qvel": data.qvel,
+            "qacc": data.qacc, "ctrl": data.ctrl, "act_vel": data.actuator_velocity, "warnings": warnings,
+        }  # fmt: skip
+        arrays.update({name: getattr(self, name) for name, _ in compiled_env.ARGUMENTS if name not in arrays})
+        self._keep = arrays  # the table holds addresses: keep what they point to
+        self._table, self._scalars = pack(compiled_env.ARGUMENTS, arrays)
+
+    def start(self, which: np.ndarray, x: np.ndarray, *, projections: list[Projection] | None = None) -> None:
+        """Start vehicles ``which`` (k,) at states ``x`` (k, n), already placed in the model, with
+        their output points' projections (cold ones when not given); fills their observations.
+
+        Raises:
+          ValueError: a start outside the path's tube.
+        """
+        task = self.task
+        for k, (i, xi) in enumerate(zip(which, x)):
+            y = task.vehicle.output(xi)
+            p = projections[k] if projections is not None else cold_project(task.path, float(y[0]), float(y[1]))
+            if abs(p.distance) >= task.path.tube_radius:
+                raise ValueError("a start is outside the path's tube; start closer")
+            self.x[i], self.y[i] = xi, y
+            self.u_path[i], self.seg[i], self.dist[i], self.at_end[i], self.s_last[i] = (
+                p.u, p.segment, p.distance, p.at_end, p.s
+            )  # fmt: skip
+            self.progress[i], self.steps[i], self.slip[i], self.reward[i] = 0.0, 0, 0.0, 0.0
+            self.open_target[i] = task.path.length - p.s
+            self.slip_limit[i] = task.max_slip_ratio * math.hypot(*task.vehicle.fgh(xi)[0][:2])
+            self.fresh[i], self.code[i], self.pending[i] = True, loop.RUNNING, True
+        self.row_count[0] = 0  # a batch with a log has one vehicle: its log starts over
+        self._finish(score=False)
+
+    def step(self) -> None:
+        """One control period of the running sub-environments under :attr:`u` (their rewards,
+        codes and observations into :attr:`reward`, :attr:`code`, :attr:`obs`, :attr:`report`)."""
+        handed_back = self.task.module.env_step_packed(self._table, self._scalars)
+        if handed_back:  # rare: cold projections, or a full row log
+            self._hand_back(handed_back)
+
+    def _hand_back(self, handed_back: int) -> None:
+        if handed_back >= compiled_env.ROWS_FULL:
+            self._grow_rows()
+        if handed_back % compiled_env.ROWS_FULL == 0:
+            return
+        for i in np.flatnonzero(self.code == loop.NEEDS_COLD):  # the warm start failed: as Rollout does
+            p = cold_project(self.task.path, float(self.y[i, 0]), float(self.y[i, 1]))
+            self.u_path[i], self.seg[i], self.dist[i], self.at_end[i] = p.u, p.segment, p.distance, p.at_end
+            self.progress[i] += self.task.path.travelled(self.s_last[i], p.s)
+            self.s_last[i] = p.s
+            self.pending[i] = True
+        self._finish(score=True)
+
+    def projection(self, i: int) -> Projection:
+        """Vehicle ``i``'s projection now."""
+        return projection_of(self.report[i].tolist(), self.task.path)
+
+    def row_table(self) -> np.ndarray:
+        """The rows logged, (k, 10 + n)."""
+        return self.rows[: self.row_count[0]]
+
+    def _finish(self, *, score: bool) -> None:
+        self.flags[compiled_env.SCORE] = int(score)
+        self.task.module.env_finish_packed(self._table, self._scalars)
+
+    def _grow_rows(self) -> None:
+        rows = np.full((2 * len(self.rows), self.rows.shape[1]), np.nan)
+        rows[: len(self.rows)] = self.rows
+        self.rows = rows
+        self.use(self.plant)
+
+
+def projection_of(report: list[float], path: Path) -> Projection:
+    """The :class:`~paths.projection.Projection` in a row of :attr:`EnvBatch.report` (as a list)."""
+    foot = (report[FOOT_X], report[FOOT_Y])
+    # _make: a NamedTuple's constructor parses its arguments, a cost an env step notices.
+    return Projection._make((report[U_PATH], int(report[SEGMENT]), report[DIST], foot, report[AT_END] > 0, path))

@@ -1,0 +1,118 @@
+"""One call of a compiled function with many array arguments at the price of one argument.
+
+numba's dispatcher checks and unboxes every argument of every call: about 0.13 us an array
+and 1 us a :class:`paths.compiled.PathData` here, so a function of 50 arrays costs several
+microseconds a call whatever it computes. That is more than a one-vehicle environment step.
+Instead, :func:`pack` writes the arrays' addresses and shapes into one int64 table (and the
+float scalars into one float64 array) once, and :func:`unpack_source` generates a compiled
+wrapper that rebuilds the arrays from the table (``numba.carray``, no copy) and calls the
+target: two arguments a call.
+
+The caller keeps the packed arrays alive and repacks after replacing any of them (a table
+holds addresses, not references).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba.core import cgutils, types
+from numba.extending import intrinsic
+
+#: Array kinds: ``"<dtype>_<ndim>"``.
+DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "b1": np.bool_}
+_PATH_ARRAYS = ("f8_1", "f8_1", "f8_3", "f8_1", "f8_1", "f8_2")  # params .. cheb, in PathData's order
+
+
+@intrinsic
+def as_pointer(typingctx, address):
+    """The ``void *`` at the integer ``address`` (for ``numba.carray``)."""
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+    return types.voidptr(types.int64), codegen
+
+
+def _array_source(kind: str, slot: int) -> tuple[str, int]:
+    dtype, ndim = kind.split("_")
+    shape = "".join(f"table[{slot + 1 + a}], " for a in range(int(ndim)))
+    return f"numba.carray(as_pointer(table[{slot}]), ({shape}), np.{DTYPES[dtype].__name__})", slot + 1 + int(ndim)
+
+
+def unpack_source(name: str, target: str, arguments: tuple[tuple[str, str], ...]) -> str:
+    """Source of ``name(table, scalars)``: ``target(*arguments)`` rebuilt from :func:`pack`'s table
+    (the module it goes in imports ``numba``, ``numpy as np``, :func:`as_pointer` and ``PathData``).
+
+    Args:
+      arguments: ``target``'s parameters in order, ``(name, kind)``; kind ``"int"``, ``"float"``,
+        ``"path"`` (a ``PathData``) or an array kind (:data:`DTYPES`, e.g. ``"f8_2"``).
+    """
+    slot = scalar = 0
+    expressions = []
+    for _, kind in arguments:
+        if kind == "int":
+            expressions.append(f"table[{slot}]")
+            slot += 1
+        elif kind == "float":
+            expressions.append(f"scalars[{scalar}]")
+            scalar += 1
+        elif kind == "path":
+            parts = [f"table[{slot}]"]
+            slot += 1
+            for array_kind in _PATH_ARRAYS:
+                source, slot = _array_source(array_kind, slot)
+                parts.append(source)
+            parts += [f"table[{slot}]", *(f"scalars[{scalar + k}]" for k in range(3))]
+            slot, scalar = slot + 1, scalar + 3
+            expressions.append(f"PathData({', '.join(parts)})")
+        else:
+            source, slot = _array_source(kind, slot)
+            expressions.append(source)
+    body = "".join(f"        {expression},\n" for expression in expressions)
+    return f"@numba.njit(nogil=True, cache=True)\ndef {name}(table, scalars):\n    return {target}(\n{body}    )\n"
+
+
+def _put_array(name: str, kind: str, value: np.ndarray, table: list[int]) -> None:
+    dtype, ndim = kind.split("_")
+    if not (
+        isinstance(value, np.ndarray)
+        and value.dtype == DTYPES[dtype]
+        and value.ndim == int(ndim)
+        and value.flags.c_contiguous
+    ):
+        raise TypeError(
+            f"packed argument {name!r} must be a C-contiguous {DTYPES[dtype].__name__} array of {ndim} "
+            f"dimension(s), got {getattr(value, 'dtype', type(value))} {getattr(value, 'shape', '')}"
+        )
+    table += [value.ctypes.data, *value.shape]
+
+
+def as_kind(kind: str, value) -> np.ndarray:
+    """``value`` as a C-contiguous array of ``kind`` (a copy if needed: for arrays compiled code only reads)."""
+    dtype, _ = kind.split("_")
+    return np.ascontiguousarray(value, dtype=DTYPES[dtype])
+
+
+def pack(arguments: tuple[tuple[str, str], ...], values: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(table, scalars) for the wrapper of :func:`unpack_source` from ``values`` by name.
+
+    Raises:
+      TypeError: an array of another dtype, shape rank or layout than its kind.
+    """
+    table: list[int] = []
+    scalars: list[float] = []
+    for name, kind in arguments:
+        value = values[name]
+        if kind == "int":
+            table.append(int(value))
+        elif kind == "float":
+            scalars.append(float(value))
+        elif kind == "path":
+            table.append(int(value.kind))
+            for array_kind, array in zip(_PATH_ARRAYS, value[1:7]):
+                _put_array(name, array_kind, array, table)
+            table.append(int(value.closed))
+            scalars += [value.period, value.length, value.tube_radius]
+        else:
+            _put_array(name, kind, value, table)
+    return np.array(table, dtype=np.int64), np.array(scalars, dtype=np.float64)
