@@ -15,6 +15,7 @@ Prints the Markdown section recorded in BENCHMARKS.md:
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -122,31 +123,49 @@ def many_vehicles(threads: int = 2) -> list[str]:
     return rows
 
 
+def _per_step_us(env, action, steps: int) -> float:
+    """Microseconds per ``env.step`` over ``steps`` steps (resetting at episode ends)."""
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    return (time.perf_counter() - start) / steps * 1e6
+
+
 def env_step() -> list[str]:
+    """The env step against InvertedPendulum-v5's, interleaved in rounds (best of 5): this machine's
+    load changes within seconds, and both sides of a ratio should see the same."""
     rows = []
     try:
         pendulum = gym.make("InvertedPendulum-v5")
         pendulum.reset(seed=0)
-        action = np.zeros(1, dtype=np.float32)
-        start = time.perf_counter()
-        for _ in range(5000):
-            _, _, terminated, truncated, _ = pendulum.step(action)
-            if terminated or truncated:
-                pendulum.reset()
-        reference = (time.perf_counter() - start) / 5000 * 1e6
+        pendulum_action = np.zeros(1, dtype=np.float32)
     except Exception as error:  # gymnasium's MuJoCo envs missing: say so
-        reference = float("nan")
+        pendulum = None
         rows.append(f"| InvertedPendulum-v5 unavailable: {error} | | | |")
-    env = gym.make("tflsim/Car-v0", path="circle:radius=200", control_period=1e-3)
-    env.reset(seed=0)
-    start = time.perf_counter()
-    for _ in range(3000):
-        env.step(np.zeros(1))
-    ours = (time.perf_counter() - start) / 3000 * 1e6
-    rows.append(
-        f"| tflsim/Car-v0 step (1 ms: 2 physics steps) | {ours:.1f} us | InvertedPendulum-v5 {reference:.1f} us | "
-        f"{reference / ours:.2f}x as fast (goal 3x) |"
-    )
+    cases = {
+        "compiled step (the default), 0.5 ms: 1 physics step": {"control_period": 5e-4},
+        "compiled step (the default), 1 ms: 2 physics steps": {"control_period": 1e-3},
+        "Python step (compiled=False), 1 ms: 2 physics steps": {"control_period": 1e-3, "compiled": False},
+    }
+    singles = {}
+    for name, options in cases.items():
+        singles[name] = gym.make("tflsim/Car-v0", path="circle:radius=200", time_limit=1e9, **options)
+        singles[name].reset(seed=0)
+        _per_step_us(singles[name], np.zeros(1), 200)  # compiles (or loads) outside the timing
+    best = dict.fromkeys([*cases, "pendulum"], math.inf)
+    for _ in range(5):
+        if pendulum is not None:
+            best["pendulum"] = min(best["pendulum"], _per_step_us(pendulum, pendulum_action, 2000))
+        for name, env in singles.items():
+            best[name] = min(best[name], _per_step_us(env, np.zeros(1), 2000 if "compiled step" in name else 300))
+    for name in cases:
+        rows.append(
+            f"| tflsim/Car-v0 step, {name} | {best[name]:.1f} us | InvertedPendulum-v5 {best['pendulum']:.1f} us | "
+            f"{best['pendulum'] / best[name]:.2f}x as fast (goal 3x) |"
+        )
+    ours = best["compiled step (the default), 0.5 ms: 1 physics step"]
     for count in (1000, 10_000):
         envs = gym.make_vec(
             "tflsim/Car-v0",
@@ -165,10 +184,16 @@ def env_step() -> list[str]:
             envs.step(actions)
         rate = steps * count / (time.perf_counter() - start)
         envs.close()
+        car, track = get_vehicle("car"), get_path("indy")
+        starts = [InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)]
+        fleet = simulate_fleet(
+            car, track, starts, duration=steps * 5e-4, threads=2, record_every=100
+        ).vehicle_steps_per_s
         rows.append(
             f"| batched vector env, {count} cars (a fleet, 2 threads), one physics step each | "
-            f"{rate / 1e6:.3f} M vehicle-steps/s | one env {1e6 / ours:.0f} steps/s | "
-            f"{rate * ours / 1e6:.0f}x one env's rate (goal: the many-vehicle rate) |"
+            f"{rate / 1e6:.3f} M vehicle-steps/s ({rate * ours / 1e6:.0f}x one env's rate) | "
+            f"the fleet (TFL), same cars: {fleet / 1e6:.3f} M/s | {rate / fleet:.2f} of the fleet's rate "
+            "(goal: the many-vehicle rate) |"
         )
     return rows
 

@@ -88,44 +88,60 @@ def path_data(path: Path) -> PathData:
 
 
 @numba.njit(nogil=True, cache=True, inline="always")
-def eval2(p, u, seg):
-    """(x, y, x', y', x'', y'') at ``u`` in ``seg``: the paths' ``_eval2``."""
-    if p.kind == POLYNOMIAL:
-        c = p.coefficients[seg]
-        t = u - p.breaks[seg]
-        px, py = c[0, 0], c[0, 1]
-        dx = dy = ddx = ddy = 0.0
-        for j in range(1, c.shape[0]):
-            ddx = ddx * t + dx
-            ddy = ddy * t + dy
-            dx = dx * t + px
-            dy = dy * t + py
-            px = px * t + c[j, 0]
-            py = py * t + c[j, 1]
-        return px, py, dx, dy, 2.0 * ddx, 2.0 * ddy
-    if p.kind == CIRCLE:
-        r = p.params[2]
-        w = p.params[3] / r
-        angle = p.params[4] + w * u
-        c, s = math.cos(angle), math.sin(angle)
-        return p.params[0] + r * c, p.params[1] + r * s, -r * w * s, r * w * c, -r * w * w * c, -r * w * w * s
+def _polynomial2(p, u, seg):
+    # Indexed in place: a view (p.coefficients[seg]) costs its reference counting, ~50 ns here.
+    c = p.coefficients
+    t = u - p.breaks[seg]
+    px, py = c[seg, 0, 0], c[seg, 0, 1]
+    dx = dy = ddx = ddy = 0.0
+    for j in range(1, c.shape[1]):
+        ddx = ddx * t + dx
+        ddy = ddy * t + dy
+        dx = dx * t + px
+        dy = dy * t + py
+        px = px * t + c[seg, j, 0]
+        py = py * t + c[seg, j, 1]
+    return px, py, dx, dy, 2.0 * ddx, 2.0 * ddy
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def _circle2(p, u, seg):
+    r = p.params[2]
+    w = p.params[3] / r
+    angle = p.params[4] + w * u
+    c, s = math.cos(angle), math.sin(angle)
+    return p.params[0] + r * c, p.params[1] + r * s, -r * w * s, r * w * c, -r * w * w * c, -r * w * w * s
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def _sine2(p, u, seg):
     a, w = p.params[0], p.params[1]
     c, s = math.cos(u / w), math.sin(u / w)
     return u, a * c, 1.0, -a / w * s, 0.0, -a / (w * w) * c
 
 
 @numba.njit(nogil=True, cache=True, inline="always")
+def eval2(p, u, seg):
+    """(x, y, x', y', x'', y'') at ``u`` in ``seg``: the paths' ``_eval2``."""
+    if p.kind == POLYNOMIAL:
+        return _polynomial2(p, u, seg)
+    if p.kind == CIRCLE:
+        return _circle2(p, u, seg)
+    return _sine2(p, u, seg)
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
 def eval3(p, u, seg):
     """(x', y', x'', y'', x''', y''') at ``u`` in ``seg``: the derivatives of the paths' ``_eval3``."""
     if p.kind == POLYNOMIAL:
-        c = p.coefficients[seg]
+        c = p.coefficients  # indexed in place, as in eval2
         t = u - p.breaks[seg]
         px = py = dx = dy = ddx = ddy = dddx = dddy = 0.0
-        for j in range(c.shape[0]):
+        for j in range(c.shape[1]):
             dddx, dddy = dddx * t + ddx, dddy * t + ddy
             ddx, ddy = ddx * t + dx, ddy * t + dy
             dx, dy = dx * t + px, dy * t + py
-            px, py = px * t + c[j, 0], py * t + c[j, 1]
+            px, py = px * t + c[seg, j, 0], py * t + c[seg, j, 1]
         return dx, dy, 2.0 * ddx, 2.0 * ddy, 6.0 * dddx, 6.0 * dddy
     _, _, dx, dy, ddx, ddy = eval2(p, u, seg)
     if p.kind == CIRCLE:
@@ -138,12 +154,25 @@ def eval3(p, u, seg):
 _newton_steps = numba.njit(nogil=True, cache=True, inline="always")(projection.newton_steps)
 _beyond = numba.njit(nogil=True, cache=True, inline="always")(projection.beyond)
 _signed_distance = numba.njit(nogil=True, cache=True, inline="always")(projection.signed_distance)
+travelled = numba.njit(nogil=True, cache=True, inline="always")(projection.travelled)
 
 
 @numba.njit(nogil=True, cache=True, inline="always")
 def newton(p, y1, y2, u, seg):
     """:func:`paths.projection.newton`: (u, segment, signed distance, at_end, converged)."""
-    u, seg, at_end, converged, x, yy, dx, dy = _newton_steps(eval2, p, p.breaks, p.closed, p.period, y1, y2, u, seg)
+    # One Newton loop per kind: the kind's branch inside the loop cost ~60 ns a projection.
+    if p.kind == POLYNOMIAL:
+        u, seg, at_end, converged, x, yy, dx, dy = _newton_steps(
+            _polynomial2, p, p.breaks, p.closed, p.period, y1, y2, u, seg
+        )
+    elif p.kind == CIRCLE:
+        u, seg, at_end, converged, x, yy, dx, dy = _newton_steps(
+            _circle2, p, p.breaks, p.closed, p.period, y1, y2, u, seg
+        )
+    else:
+        u, seg, at_end, converged, x, yy, dx, dy = _newton_steps(
+            _sine2, p, p.breaks, p.closed, p.period, y1, y2, u, seg
+        )
     at_end = at_end and _beyond(y1, y2, x, yy, dx, dy)
     return u, seg, _signed_distance(y1, y2, x, yy, dx, dy, at_end), at_end, converged
 
@@ -155,11 +184,11 @@ def s_at(p, u):
     j = np.searchsorted(table, u, side="right") - 1
     j = min(max(j, 0), len(table) - 2)
     z = 2.0 * (u - table[j]) / (table[j + 1] - table[j]) - 1.0
-    c = p.cheb[j]
+    c = p.cheb  # indexed in place, as in eval2
     b1 = b2 = 0.0
-    for k in range(len(c) - 1, 0, -1):
-        b1, b2 = 2.0 * z * b1 - b2 + c[k], b1
-    s = p.table_s[j] + z * b1 - b2 + c[0]
+    for k in range(c.shape[1] - 1, 0, -1):
+        b1, b2 = 2.0 * z * b1 - b2 + c[j, k], b1
+    s = p.table_s[j] + z * b1 - b2 + c[j, 0]
     return s - p.length if p.closed and s >= p.length else s
 
 

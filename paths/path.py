@@ -187,8 +187,7 @@ class Path:
     def travelled(self, s_from: float, s_to: float) -> float:
         """Arc length (m) from ``s_from`` to ``s_to``: on a closed path the short way round (a
         vehicle's step crossing the start comes out small, not about minus the length)."""
-        ds = s_to - s_from
-        return (ds + self.length / 2) % self.length - self.length / 2 if self.closed else ds
+        return _projection.travelled(s_to - s_from, self.length, self.closed)
 
     def s_at(self, u: float, segment: int | None = None) -> float:
         """Arc length (m) at one parameter value, in O(1): in [0, length) on a closed path."""

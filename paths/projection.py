@@ -22,6 +22,22 @@ if TYPE_CHECKING:
 #: Newton stops when its step moves the foot point less than this (m); the distance is
 #: stationary at the foot, so it is then exact to rounding.
 STEP_TOLERANCE_M = 1e-10
+#: A Newton step shorter than this (m), where the squared distance is well convex, is taken as
+#: the last: the error left is about K step^2 with K = |kappa' e| / (2 (1 - kappa e)) (1/m),
+#: below 1e-10 m for K up to 1 /m. It saves the evaluation that only confirms convergence
+#: (a warm start after a vehicle's step of a few cm needs two evaluations instead of three).
+LAST_STEP_M = 1e-5
+
+
+def travelled(ds: float, length: float, closed: bool) -> float:
+    """An arc-length change ``ds`` (m) the short way round a closed path of ``length`` (m), for
+    |ds| < 1.5 length (two arc lengths in [0, length)); written once for Python and numba."""
+    if closed:
+        if ds > length / 2:
+            return ds - length
+        if ds < -length / 2:
+            return ds + length
+    return ds
 
 
 class Projection(NamedTuple):
@@ -108,7 +124,14 @@ def newton_steps(eval2, geometry, breaks, closed, period, y1: float, y2: float, 
         gp = speed2 + ex * ddx + ey * ddy
         # Newton where the squared distance is convex, a Gauss-Newton (descent) step elsewhere.
         step = -g / gp if gp > 1e-12 * speed2 else -g / speed2
-        if abs(step) * math.sqrt(speed2) < STEP_TOLERANCE_M:
+        moved = abs(step) * math.sqrt(speed2)
+        if moved < STEP_TOLERANCE_M:
+            converged = True
+            break
+        final = moved < LAST_STEP_M and gp > 0.5 * speed2 and not at_end
+        if final and breaks[seg] <= u + step <= breaks[seg + 1]:
+            # The last step, with the point and tangent carried to first order (errors ~ step^2).
+            u, x, yy, dx, dy = u + step, x + step * dx, yy + step * dy, dx + step * ddx, dy + step * ddy
             converged = True
             break
         if at_end and (step < 0.0) == (u <= breaks[0]):  # the step leaves the path: the end is the minimum

@@ -56,7 +56,7 @@ SCRATCH = 32
 
 # Bound in each generated module (the vehicle's own functions and sizes); placeholders here.
 law = output = output_velocity = mj_step = None
-R = JET = 0
+R = JET = N = K = 0
 
 #: The parameters of env_step and env_finish, for :func:`tflsim.packed.pack` (kind per parameter).
 ARGUMENTS = (
@@ -99,7 +99,7 @@ def score(
         elif at_end[i] and s_last[i] < path.length / 2:
             c = BACK_PAST_START
         else:
-            for j in range(x.shape[1]):
+            for j in range(N):
                 if x[i, j] < lower[j] or x[i, j] > upper[j]:
                     c = SINGULAR
     if c == RUNNING:
@@ -156,7 +156,7 @@ def observe(
             obs[i, k + j] = out[j] if math.isfinite(out[j]) else 0.0
         k += R
     if flags[OBSERVE_STATE] > 0:
-        for j in range(x.shape[1]):
+        for j in range(N):
             obs[i, k + j] = x[i, j]
 
 
@@ -215,7 +215,7 @@ def env_step(
                 servo_targets_of(x[i], params, u[i], P, rate_states, rate_joints, config[TIMESTEP], xd, uu, tg[i])
             else:
                 tg[i, :] = 0.0  # a finished sub-environment comes to rest until it restarts
-            for j in range(qadr.shape[1]):
+            for j in range(K):
                 ctrl[ctrl_ids[i, j]] = tg[i, j]
         mj_step(m, d)
     warned, culprits = warning_state(mode, warnings, code, qacc, qvel, dadr)

@@ -34,27 +34,28 @@ from models.codegen import scalar_source
 from models.spec import VehicleSpec
 from paths import compiled as paths_compiled
 from paths import projection
-from paths.compiled import distance_jet, newton, s_at
+from paths.compiled import distance_jet, newton, s_at, travelled
 from tflsim.atomic import write_text_atomic
 from tflsim.packed import unpack_source
 
 RUNNING, FINISHED, LEFT_TUBE, BACK_PAST_START, SINGULAR, NOT_FINITE, SLIPPED, WARNED, NEEDS_COLD = range(9)
 JOINT, SITE = 0, 1
 
-# Bound in each generated module (the vehicle's own functions and sizes); placeholders here.
+# Bound in each generated module (the vehicle's own functions and sizes); placeholders here. The
+# sizes are compile-time constants there: LLVM unrolls the small loops over states and joints,
+# which as runtime-length loops cost ~100 ns a vehicle-step each.
 law = xdot = output = output_velocity = mj_step = None
-R = JET = 0
+R = JET = N = K = NPOS = NRATE = 0
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
 def read_state(qpos, qvel, qadr, dadr, S, pos_states, rate_states, rate_joints, x):
     """The thesis state ``x`` (n,) of one vehicle from MuJoCo's coordinates (its joint table)."""
-    for a in range(len(pos_states)):
+    for a in range(NPOS):
         acc = 0.0
-        for j in range(len(qadr)):
+        for j in range(K):
             acc += S[a, j] * qpos[qadr[j]]
         x[pos_states[a]] = acc
-    for a in range(len(rate_states)):
+    for a in range(NRATE):
         x[rate_states[a]] = qvel[dadr[rate_joints[a]]]
 
 
@@ -77,12 +78,12 @@ def servo_targets_of(x, params, u, P, rate_states, rate_joints, timestep, xd, uu
     velocities ``P (f + g u)``; a rate joint's, ``x_i + h x_i'`` (``xd``, ``uu``: scratch)."""
     uu[0] = u
     xdot(x, params, uu, xd)
-    for j in range(P.shape[0]):
+    for j in range(K):
         acc = 0.0
-        for a in range(P.shape[1]):
+        for a in range(N):
             acc += P[j, a] * xd[a]
         tg[j] = acc
-    for a in range(len(rate_states)):
+    for a in range(NRATE):
         tg[rate_joints[a]] = x[rate_states[a]] + timestep * xd[rate_states[a]]
 
 
@@ -96,10 +97,7 @@ def follow(path, params, x, y, u_path, seg, dist, at_end, progress, s_last, i):
         return False
     u_path[i], seg[i], dist[i], at_end[i] = u_new, seg_new, d_new, end_new
     s = s_at(path, u_new)
-    ds = s - s_last[i]
-    if path.closed:
-        ds = (ds + path.length / 2) % path.length - path.length / 2
-    progress[i] += ds
+    progress[i] += travelled(s - s_last[i], path.length, path.closed)
     s_last[i] = s
     return True
 
@@ -130,10 +128,10 @@ def settle(
     as :meth:`tflsim.rollout.Rollout.apply` words it."""
     read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
     finite = True
-    for j in range(x.shape[1]):
+    for j in range(N):
         finite &= math.isfinite(x[i, j])
     slip, slip_nan = 0.0, False
-    for j in range(len(servo_targets) if mode == SITE else qadr.shape[1]):
+    for j in range(len(servo_targets) if mode == SITE else K):
         if mode == SITE:
             error = abs(act_vel[ctrl_ids[i, 1 + j]] - servo_targets[j])
         else:
@@ -146,7 +144,7 @@ def settle(
     mine = warned
     if warned and mode == JOINT and culprits > 0:
         mine = False
-        for j in range(qadr.shape[1]):
+        for j in range(K):
             mine |= not (math.isfinite(qacc[dadr[i, j]]) and math.isfinite(qvel[dadr[i, j]]))
     too_much_slip = slip > max(slip_limit[i], 1e-9)
     if mine:
@@ -205,7 +203,7 @@ def run(
                 for j in range(R):
                     numerator -= gains[j] * out[j]
                 singular = (not valid) or abs(out[R + 1]) < tolerance
-                for j in range(n):
+                for j in range(N):
                     singular |= x[i, j] < lower[j] or x[i, j] > upper[j]
                 ui, raw, nan = saturate(numerator, out[R + 1], limit)
                 singular |= nan
@@ -250,7 +248,7 @@ def run(
                     servo_targets_of(x[i], params, u[i], P, rate_states, rate_joints, timestep, xd, uu, tg[i])
                 else:
                     tg[i, :] = 0.0  # a stopped vehicle comes to rest
-                for j in range(qadr.shape[1]):
+                for j in range(K):
                     ctrl[ctrl_ids[i, j]] = tg[i, j]
             mj_step(m, d)
         warned, culprits = warning_state(mode, warnings, status, qacc, qvel, dadr)
@@ -297,7 +295,8 @@ def cache_folder() -> Path:
 
 def _constants(module) -> list[str]:
     """The names of ``module``'s integer constants (codes, indices), which the generated module imports."""
-    return sorted(k for k, v in vars(module).items() if k.isupper() and type(v) is int and k not in ("R", "JET"))
+    sizes = ("R", "JET", "N", "K", "NPOS", "NRATE")  # the generated module's own
+    return sorted(k for k, v in vars(module).items() if k.isupper() and type(v) is int and k not in sizes)
 
 
 def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
@@ -313,18 +312,20 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
     parts = [
         f"# Generated by tflsim.compiled_loop for the {spec.name} (relative degree {law_info.relative_degree}).",
         "import math\n\nimport numba\nimport numpy as np\n",
-        "from paths.compiled import distance_jet, eval2, newton, s_at",
+        "from paths.compiled import distance_jet, eval2, newton, s_at, travelled",
         "from paths.compiled import PathData",
-        f"from tflsim.compiled_loop import {', '.join(own)}, read_state, saturate",
+        f"from tflsim.compiled_loop import {', '.join(own)}, saturate",
         f"from tflsim.compiled_env import {', '.join(sorted(set(_constants(compiled_env)) - set(own)))}",
         "from tflsim.mujoco_c import mj_step_external as mj_step",
         "from tflsim.packed import as_pointer\n",
-        f"R = {law_info.relative_degree}\nJET = {len(law_info.args[2])}\n",
+        f"R = {law_info.relative_degree}\nJET = {len(law_info.args[2])}",
+        f"N = {len(spec.state_names)}\nK = {len(spec.joint_positions)}",
+        f"NPOS = {len(spec.state_names) - len(spec.rate_states)}\nNRATE = {len(spec.rate_states)}\n",
         jit + scalar_source("law", law_info.args, [*law_info.xi, law_info.drift, law_info.gain]),
         jit + scalar_source("xdot", (*args, [sym.u]), list(sym.f + sym.g * sym.u)),
         jit + scalar_source("output", args, list(sym.h)),
         jit + scalar_source("output_velocity", args, list(sym.h.jacobian(sym.x) * sym.f)),
-        *(jit + inspect.getsource(f) for f in (servo_targets_of, follow, warning_state, settle)),
+        *(jit + inspect.getsource(f) for f in (read_state, servo_targets_of, follow, warning_state, settle)),
         *(
             jit + inspect.getsource(f)
             for f in (compiled_env.log_row, compiled_env.score, compiled_env.observe, compiled_env.report_row)
