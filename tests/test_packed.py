@@ -57,7 +57,7 @@ def test_a_packed_call_equals_the_direct_call(tmp_path):
     expected_out = np.zeros(4)
     assert direct(7, 0.25, expected_a, values["ids"], values["mask"], values["path"], expected_out) == 8
     table, scalars = pack(ARGUMENTS, values)
-    assert packed(table, scalars) == 8
+    assert packed(table) == 8 and scalars[0] == 0.25
     np.testing.assert_array_equal(values["out"], expected_out)
     np.testing.assert_array_equal(values["a"], expected_a)
     assert values["a"][0, 0] == -1.0

@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from paths.compiled import distance_jet, eval2, s_at
 from tflsim.compiled_loop import (
     BACK_PAST_START,
@@ -117,14 +115,15 @@ def score(
 
 
 def observe(
-    i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, x, previous, fresh, obs, report,
-    scratch,
+    i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, x, y, previous, fresh, obs,
+    report, scratch,
 ):  # fmt: skip
     """Vehicle ``i``'s observation into ``obs[i]`` (:class:`tflsim.env.PathFollowingEnv`'s table):
     cross-track error, heading error, speed (the output point's motion over the last period, or its
     model velocity on a fresh start), the curvature at ``lookahead`` (L,) m ahead from the table
-    ``(curve_s, curve_k)``, the transverse coordinates (non-finite ones as 0), the state; and the
-    foot point into ``report[i]`` (``scratch``: work space, no allocation per call)."""
+    ``(curve_s, curve_k)``, the transverse coordinates (non-finite ones as 0), the state; then
+    the state twice and the output point ``y[i]`` (a one-vehicle env's info, copied at once); and
+    the foot point into ``report[i]`` (``scratch``: work space, no allocation per call)."""
     jet, velocity, point, out = scratch[:10], scratch[10:12], scratch[12:14], scratch[14 : 16 + R]
     output(x[i], params, point)
     output_velocity(x[i], params, velocity)
@@ -144,8 +143,14 @@ def observe(
     for a in range(len(lookahead)):
         ahead = s + lookahead[a]
         ahead = ahead % path.length if path.closed else min(max(ahead, 0.0), path.length)
-        # np.interp, by hand: numba's costs ~0.2 us a call here.
-        j = min(max(np.searchsorted(curve_s, ahead, side="right") - 1, 0), len(curve_s) - 2)
+        # np.interp, by hand (numba's costs ~0.2 us a call here), from the interval a uniform table
+        # would hold, moved to the one that holds ``ahead`` (a binary search mispredicts ~12 times).
+        last = len(curve_s) - 2
+        j = min(max(int((ahead - curve_s[0]) * (last + 1) / (curve_s[last + 1] - curve_s[0])), 0), last)
+        while j > 0 and curve_s[j] > ahead:
+            j -= 1
+        while j < last and curve_s[j + 1] <= ahead:
+            j += 1
         slope = (curve_k[j + 1] - curve_k[j]) / (curve_s[j + 1] - curve_s[j])
         obs[i, 3 + a] = slope * (ahead - curve_s[j]) + curve_k[j]
     k = 3 + len(lookahead)
@@ -158,6 +163,12 @@ def observe(
     if flags[OBSERVE_STATE] > 0:
         for j in range(N):
             obs[i, k + j] = x[i, j]
+        k += N
+    # After the observation: the state twice and the output point (the env's info, one copy).
+    for j in range(N):
+        obs[i, k + j] = x[i, j]
+        obs[i, k + N + j] = x[i, j]
+    obs[i, k + 2 * N], obs[i, k + 2 * N + 1] = y[i, 0], y[i, 1]
 
 
 def report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, y, reward, code, slip, report):
@@ -179,7 +190,7 @@ def conclude(
     if scored:
         score(i, path, lower, upper, config, u, steps, dist, at_end, progress, s_last, before, open_target, x, code,
               reward)  # fmt: skip
-    observe(i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, x, previous, fresh, obs,
+    observe(i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, x, y, previous, fresh, obs,
             report, scratch)  # fmt: skip
     report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, y, reward, code, slip, report)
     if scored and code[i] != RUNNING:

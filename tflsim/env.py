@@ -29,8 +29,6 @@ from tflsim.compiled_env import (
     REWARD,
     SLIP,
     TIME_LIMIT,
-    Y_X,
-    Y_Y,
     T,
 )
 from tflsim.compiled_loop import generated
@@ -193,6 +191,7 @@ class PathFollowingEnv(gym.Env):
         size = 3 + len(self.lookahead) + (self._transverse.law.relative_degree if self._transverse else 0)
         size += self.vehicle.n if include_state else 0
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
+        self._observation_size = size
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / control_period))}
         self.episode = 0
         self._renderer = None
@@ -277,7 +276,8 @@ class PathFollowingEnv(gym.Env):
         if self._batch is not None:
             self._batch.use(self._plant_now())
             self._batch.start(np.array([0]), self.rollout.x[None], projections=[self.rollout.projection])
-            return self._batch.obs[0].copy(), self._info_compiled("", self._batch.report[0].tolist())
+            row = self._batch.obs[0].copy()
+            return row[: self._observation_size], self._info_compiled("", self._batch.report[0].tolist(), row)
         return self._observation(), self._info("")
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
@@ -296,8 +296,9 @@ class PathFollowingEnv(gym.Env):
             if report[CODE] != loop.RUNNING:
                 self._end_compiled(int(report[CODE]), report)
             terminated = self._ended and self._failed
-            info = self._info_compiled(self._reason, report)
-            return batch.obs[0].copy(), report[REWARD], terminated, self._ended and not terminated, info
+            row = batch.obs[0].copy()  # one copy: the observation and the info's arrays are views of it
+            info = self._info_compiled(self._reason, report, row)
+            return row[: self._observation_size], report[REWARD], terminated, self._ended and not terminated, info
         u = min(max(value, -self.vehicle.input_limit), self.vehicle.input_limit)
         before = self.rollout.progress
         reason = self.rollout.apply(u)
@@ -333,19 +334,20 @@ class PathFollowingEnv(gym.Env):
         self._failed = code not in (loop.FINISHED, TIME_LIMIT)
         self._finish_recording()
 
-    def _info_compiled(self, reason: str, report: list[float]) -> dict[str, Any]:
-        """:meth:`_info` from the compiled step's ``report`` (its row as a list)."""
-        x = self._batch.x[0].copy()
+    def _info_compiled(self, reason: str, report: list[float], row: np.ndarray) -> dict[str, Any]:
+        """:meth:`_info` from the compiled step's ``report`` (its row as a list) and the copy ``row``
+        of its observation row (the state twice and the output point follow the observation)."""
+        size, n = self._observation_size, self.vehicle.n
         return {
-            "state": x,
-            "true_state": x.copy(),
+            "state": row[size : size + n],
+            "true_state": row[size + n : size + 2 * n],
             "time": report[T],
             "s": report[ARC],
             "progress": report[PROGRESS],
             "cross_track_error": report[DIST],
             "measured_speed_factor": 1.0,
             "projection": projection_of(report, self.path),
-            "output": np.array((report[Y_X], report[Y_Y])),
+            "output": row[size + 2 * n :],
             "reason": reason,
         }
 

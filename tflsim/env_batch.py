@@ -74,7 +74,8 @@ class EnvBatch:
         self.tg, self.x = np.zeros(plant.qadr.shape), np.zeros((count, n))
         self.code = np.full(count, loop.FINISHED, dtype=np.int64)
         self.reward, self.pending = np.zeros(count), np.zeros(count, dtype=np.bool_)
-        self.obs = np.zeros((count, task.observation_size))
+        # Each row: the observation, then the state twice and the output point (see compiled_env.observe).
+        self.obs = np.zeros((count, task.observation_size + 2 * n + 2))
         self.rows, self.row_count = np.full((rows, 10 + n), np.nan), np.zeros(1, dtype=np.int64)
         self.report, self.scratch = np.zeros((count, len(compiled_env.REPORT_COLUMNS))), np.zeros(compiled_env.SCRATCH)
         lower, upper = vehicle.state_bounds()
@@ -117,6 +118,8 @@ class EnvBatch:
         arrays.update({name: getattr(self, name) for name, _ in compiled_env.ARGUMENTS if name not in arrays})
         self._keep = arrays  # the table holds addresses: keep what they point to
         self._table, self._scalars = pack(compiled_env.ARGUMENTS, arrays)
+        self._step_packed = self.task.module.env_step_packed
+        self._finish_packed = self.task.module.env_finish_packed
 
     def start(self, which: np.ndarray, x: np.ndarray, *, projections: list[Projection] | None = None) -> None:
         """Start vehicles ``which`` (k,) at states ``x`` (k, n), already placed in the model, with
@@ -145,7 +148,7 @@ class EnvBatch:
     def step(self) -> None:
         """One control period of the running sub-environments under :attr:`u` (their rewards,
         codes and observations into :attr:`reward`, :attr:`code`, :attr:`obs`, :attr:`report`)."""
-        handed_back = self.task.module.env_step_packed(self._table, self._scalars)
+        handed_back = self._step_packed(self._table)
         if handed_back:  # rare: cold projections, or a full row log
             self._hand_back(handed_back)
 
@@ -166,13 +169,17 @@ class EnvBatch:
         """Vehicle ``i``'s projection now."""
         return projection_of(self.report[i].tolist(), self.task.path)
 
+    def observations(self) -> np.ndarray:
+        """The observations, (N, size) (a copy)."""
+        return self.obs[:, : self.task.observation_size].copy()
+
     def row_table(self) -> np.ndarray:
         """The rows logged, (k, 10 + n)."""
         return self.rows[: self.row_count[0]]
 
     def _finish(self, *, score: bool) -> None:
         self.flags[compiled_env.SCORE] = int(score)
-        self.task.module.env_finish_packed(self._table, self._scalars)
+        self._finish_packed(self._table)
 
     def _grow_rows(self) -> None:
         rows = np.full((2 * len(self.rows), self.rows.shape[1]), np.nan)
@@ -184,5 +191,8 @@ class EnvBatch:
 def projection_of(report: list[float], path: Path) -> Projection:
     """The :class:`~paths.projection.Projection` in a row of :attr:`EnvBatch.report` (as a list)."""
     foot = (report[FOOT_X], report[FOOT_Y])
-    # _make: a NamedTuple's constructor parses its arguments, a cost an env step notices.
-    return Projection._make((report[U_PATH], int(report[SEGMENT]), report[DIST], foot, report[AT_END] > 0, path))
+    # tuple.__new__: a NamedTuple's constructor parses its arguments, a cost an env step notices.
+    return _new_tuple(Projection, (report[U_PATH], int(report[SEGMENT]), report[DIST], foot, report[AT_END] > 0, path))
+
+
+_new_tuple = tuple.__new__

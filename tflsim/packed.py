@@ -4,9 +4,9 @@ numba's dispatcher checks and unboxes every argument of every call: about 0.13 u
 and 1 us a :class:`paths.compiled.PathData` here, so a function of 50 arrays costs several
 microseconds a call whatever it computes. That is more than a one-vehicle environment step.
 Instead, :func:`pack` writes the arrays' addresses and shapes into one int64 table (and the
-float scalars into one float64 array) once, and :func:`unpack_source` generates a compiled
-wrapper that rebuilds the arrays from the table (``numba.carray``, no copy) and calls the
-target: two arguments a call.
+float scalars into one float64 array, itself addressed by the table) once, and
+:func:`unpack_source` generates a compiled wrapper that rebuilds the arrays from the table
+(``numba.carray``, no copy) and calls the target: one argument a call.
 
 The caller keeps the packed arrays alive and repacks after replacing any of them (a table
 holds addresses, not references).
@@ -40,14 +40,14 @@ def _array_source(kind: str, slot: int) -> tuple[str, int]:
 
 
 def unpack_source(name: str, target: str, arguments: tuple[tuple[str, str], ...]) -> str:
-    """Source of ``name(table, scalars)``: ``target(*arguments)`` rebuilt from :func:`pack`'s table
+    """Source of ``name(table)``: ``target(*arguments)`` rebuilt from :func:`pack`'s table
     (the module it goes in imports ``numba``, ``numpy as np``, :func:`as_pointer` and ``PathData``).
 
     Args:
       arguments: ``target``'s parameters in order, ``(name, kind)``; kind ``"int"``, ``"float"``,
         ``"path"`` (a ``PathData``) or an array kind (:data:`DTYPES`, e.g. ``"f8_2"``).
     """
-    slot = scalar = 0
+    slot, scalar = 2, 0  # table[0:2]: the scalars' address and count
     expressions = []
     for _, kind in arguments:
         if kind == "int":
@@ -69,7 +69,11 @@ def unpack_source(name: str, target: str, arguments: tuple[tuple[str, str], ...]
             source, slot = _array_source(kind, slot)
             expressions.append(source)
     body = "".join(f"        {expression},\n" for expression in expressions)
-    return f"@numba.njit(nogil=True, cache=True)\ndef {name}(table, scalars):\n    return {target}(\n{body}    )\n"
+    return (
+        f"@numba.njit(nogil=True, cache=True)\ndef {name}(table):\n"
+        f"    scalars = numba.carray(as_pointer(table[0]), (table[1],), np.float64)\n"
+        f"    return {target}(\n{body}    )\n"
+    )
 
 
 def _put_array(name: str, kind: str, value: np.ndarray, table: list[int]) -> None:
@@ -94,7 +98,8 @@ def as_kind(kind: str, value) -> np.ndarray:
 
 
 def pack(arguments: tuple[tuple[str, str], ...], values: dict) -> tuple[np.ndarray, np.ndarray]:
-    """(table, scalars) for the wrapper of :func:`unpack_source` from ``values`` by name.
+    """(table, scalars) for the wrapper of :func:`unpack_source` from ``values`` by name: the wrapper
+    takes ``table``, which holds the address of ``scalars`` (keep both alive).
 
     Raises:
       TypeError: an array of another dtype, shape rank or layout than its kind.
@@ -115,4 +120,5 @@ def pack(arguments: tuple[tuple[str, str], ...], values: dict) -> tuple[np.ndarr
             scalars += [value.period, value.length, value.tube_radius]
         else:
             _put_array(name, kind, value, table)
-    return np.array(table, dtype=np.int64), np.array(scalars, dtype=np.float64)
+    floats = np.array(scalars, dtype=np.float64)
+    return np.array([floats.ctypes.data, len(floats), *table], dtype=np.int64), floats

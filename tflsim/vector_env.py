@@ -132,7 +132,7 @@ class PathFollowingVectorEnv(VectorEnv):
             raise ValueError(f"reset options {sorted(unknown)} unknown; use s, offset or heading_offset (each (N,))")
         which = np.arange(self.num_envs)
         self._start(self._draw(which, options), which)
-        return self._gather("obs"), {}
+        return self._observations(), {}
 
     def step(self, actions: np.ndarray):
         u = np.asarray(actions, dtype=float).reshape(self.num_envs)
@@ -147,7 +147,7 @@ class PathFollowingVectorEnv(VectorEnv):
         code = self._gather("code")
         terminated = (code != loop.RUNNING) & (code != loop.FINISHED) & (code != TIME_LIMIT)
         truncated = (code == loop.FINISHED) | (code == TIME_LIMIT)
-        return self._gather("obs"), self._gather("reward"), terminated, truncated, {}
+        return self._observations(), self._gather("reward"), terminated, truncated, {}
 
     def _start(self, x: np.ndarray, which: np.ndarray) -> None:
         """Put vehicles ``which`` at states ``x`` (k, n), moving as the twin does, projected afresh.
@@ -172,6 +172,10 @@ class PathFollowingVectorEnv(VectorEnv):
                 local = which[mine] - rows.start
                 batch.plant.fleet.set_states(batch.plant.data, x[mine], xdot[mine], local)
                 batch.start(local, x[mine])
+
+    def _observations(self) -> np.ndarray:
+        parts = [batch.observations() for _, batch in self._batches]
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     def _gather(self, name: str) -> np.ndarray:
         """The batches' array ``name`` over all sub-environments, (N, ...)."""
