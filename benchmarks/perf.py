@@ -5,7 +5,8 @@ Prints the Markdown section recorded in BENCHMARKS.md:
     python benchmarks/perf.py > /tmp/perf.md
 
 1. One vehicle, control at every physics step, recording on, against the raw mj_step loop.
-2. Many vehicles (tflsim.fleet, 2 threads) against raw stepping of the same fleet models, N = 10 .. 10,000.
+2. Many vehicles (tflsim.fleet, 2 threads) against raw stepping of the same fleet models, N = 10 .. 10,000
+   (best of three of each, interleaved).
 3. The gymnasium env step against gymnasium's InvertedPendulum-v5 step, and the batched vector env.
 4. Per-step cost against the number of path waypoints (40 and 100,000).
 5. `tflsim bench --quick` on 1 and 2 worker processes.
@@ -90,7 +91,8 @@ def one_vehicle() -> list[str]:
 
 
 def _raw_fleet_rate(car, count: int, steps: int, threads: int) -> float:
-    """Vehicle-steps/s of the fleet models alone (servo targets held), in ``threads`` shards."""
+    """Vehicle-steps/s of the fleet models alone (servo targets held), in ``threads`` shards: the
+    best of three runs (this machine's load changes within seconds)."""
     shards = []
     for part in np.array_split(np.arange(count), threads):
         fleet = Fleet.build(car, len(part), options=PhysicsOptions(actuation="joint"))
@@ -98,10 +100,13 @@ def _raw_fleet_rate(car, count: int, steps: int, threads: int) -> float:
         data.ctrl[fleet.servo[:, 0]] = car.v
         _raw_steps(fleet.model._address, data._address, 2)
         shards.append((fleet.model, data))
-    start = time.perf_counter()
+    best = 0.0
     with ThreadPoolExecutor(threads) as pool:
-        list(pool.map(lambda md: _raw_steps(md[0]._address, md[1]._address, steps), shards))
-    return count * steps / (time.perf_counter() - start)
+        for _ in range(3):
+            start = time.perf_counter()
+            list(pool.map(lambda md: _raw_steps(md[0]._address, md[1]._address, steps), shards))
+            best = max(best, count * steps / (time.perf_counter() - start))
+    return best
 
 
 def many_vehicles(threads: int = 2) -> list[str]:
@@ -110,8 +115,11 @@ def many_vehicles(threads: int = 2) -> list[str]:
     for count in (10, 100, 1000, 10_000):
         starts = [InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)]
         duration = min(1.0, max(0.05, 200.0 / count))
-        fleet = simulate_fleet(car, track, starts, duration=duration, threads=threads, record_every=100)
+        # Best of three each, the fleet's runs and the raw runs next to one another.
+        runs = [simulate_fleet(car, track, starts, duration=duration, threads=threads, record_every=100)]
         raw = _raw_fleet_rate(car, count, round(duration / 5e-4), threads)
+        runs += [simulate_fleet(car, track, starts, duration=duration, threads=threads, record_every=100) for _ in "ab"]
+        fleet = max(runs, key=lambda run: run.vehicle_steps_per_s)
         rate = fleet.vehicle_steps_per_s
         failed = fleet.status.count("failed")
         rows.append(
@@ -217,6 +225,7 @@ def bench_workers() -> list[str]:
     from tflsim.bench import default_matrix, run_matrix
 
     cases = default_matrix(quick=True)
+    run_matrix(cases, workers=2)  # compiles (or loads) every vehicle's loop outside the timing
     walls = {}
     for workers in (1, 2):
         walls[workers] = run_matrix(cases, workers=workers).wall_s

@@ -168,11 +168,14 @@ class Fleet:
         return v
 
     def set_states(self, data: mujoco.MjData, x: np.ndarray, xdot: np.ndarray, which: np.ndarray) -> None:
-        """Put copies ``which`` at states ``x`` (k, n) moving at ``xdot`` (k, n), servos on target."""
+        """Put copies ``which`` at states ``x`` (k, n) moving at ``xdot`` (k, n), servos on target, with
+        no acceleration left from before (a copy that diverged restarts as a new one would)."""
         P = self.state_map.joint_of_state
         data.qpos[self.qpos_adr[which]] = x @ P.T
         data.qvel[self.dof_adr[which]] = xdot @ P.T
         data.ctrl[self.servo[which]] = xdot @ P.T
+        data.qacc[self.dof_adr[which]] = 0.0
+        data.qacc_warmstart[self.dof_adr[which]] = 0.0
 
 
 def _single(vehicle: Vehicle, options: PhysicsOptions) -> mujoco.MjModel:

@@ -23,9 +23,10 @@ if TYPE_CHECKING:
 #: stationary at the foot, so it is then exact to rounding.
 STEP_TOLERANCE_M = 1e-10
 #: A Newton step shorter than this (m), where the squared distance is well convex, is taken as
-#: the last: the error left is about K step^2 with K = |kappa' e| / (2 (1 - kappa e)) (1/m),
-#: below 1e-10 m for K up to 1 /m. It saves the evaluation that only confirms convergence
-#: (a warm start after a vehicle's step of a few cm needs two evaluations instead of three).
+#: the last: the error left is about K step^2, with K = |kappa' e| / (2 (1 - kappa e)) (1/m) in
+#: arc length (other parameters add terms of the same size), below 1e-10 m for K up to 1 /m.
+#: It saves the evaluation that only confirms convergence (a warm start after a vehicle's step
+#: of a few cm needs two evaluations instead of three).
 LAST_STEP_M = 1e-5
 
 
@@ -110,7 +111,8 @@ def newton_steps(eval2, geometry, breaks, closed, period, y1: float, y2: float, 
       breaks: segment ends (a list or an array). closed: a loop. period: of ``u``.
 
     Returns:
-      (u, seg, at_end, converged, x, y, x', y') at the last evaluation; ``at_end``: stopped at an end.
+      (u, seg, at_end, converged, x, y, x', y') at the last evaluation (after a final short step,
+      carried to its ``u`` to first order); ``at_end``: stopped at an end.
     """
     last = len(breaks) - 2
     at_end = False

@@ -104,3 +104,26 @@ def test_threads_give_the_same_batch():
         b, rb, tb, _, _ = two.step(actions)
         assert np.array_equal(a, b) and np.array_equal(ra, rb) and np.array_equal(ta, tb)
     two.close()
+
+
+def test_a_mujoco_warning_ends_only_its_sub_env_and_a_reset_starts_afresh():
+    envs = make(3, path="circle:radius=100")
+    first, _ = envs.reset(seed=4)
+    for _ in range(3):
+        envs.step(np.zeros((3, 1)))
+    ((_, batch),) = envs.unwrapped._batches  # one thread: one fleet model
+    batch.plant.data.qvel[batch.plant.dadr[1, 0]] = np.inf  # vehicle 1 blows up: MuJoCo warns
+    _, _, terminated, truncated, _ = envs.step(np.zeros((3, 1)))
+    assert terminated.tolist() == [False, True, False] and not truncated.any()
+    for _ in range(5):  # the others go on (a warning is read once), vehicle 1 restarted
+        _, _, terminated, truncated, _ = envs.step(np.zeros((3, 1)))
+        assert not (terminated | truncated).any()
+    again, _ = envs.reset(seed=4)
+    assert np.array_equal(first, again)
+    for _ in range(3):
+        a = envs.step(np.full((3, 1), 0.01))[0]
+    fresh = make(3, path="circle:radius=100")
+    fresh.reset(seed=4)
+    for _ in range(3):
+        b = fresh.step(np.full((3, 1), 0.01))[0]
+    np.testing.assert_array_equal(a, b)

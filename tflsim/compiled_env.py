@@ -4,7 +4,7 @@ observation of N sub-environments in one call (:class:`tflsim.env_batch.EnvBatch
 Like :func:`tflsim.compiled_loop.run`, :func:`env_step` and :func:`env_finish` are templates:
 :func:`tflsim.compiled_loop.loop_source` copies them into each vehicle's generated module,
 where ``law``, ``xdot``, ``output``, ``output_velocity`` and ``mj_step`` are the vehicle's own,
-with a packed wrapper each (:mod:`tflsim.packed`) so that a call costs two arguments.
+with a packed wrapper each (:mod:`tflsim.packed`) so that a call costs one argument.
 
 They repeat :meth:`tflsim.env.PathFollowingEnv.step` on :class:`tflsim.rollout.Rollout` (tests
 compare them): the row logged before the step, the servo slip and MuJoCo's warnings, the warm
@@ -204,7 +204,7 @@ def env_step(
     fresh, code, reward, pending, obs, rows, row_count, report, scratch,
 ):  # fmt: skip
     """One control period of every running sub-environment (``code[i] == RUNNING``) under inputs
-    ``u`` (N,) (clipped here to the input limit); the others come to rest. Scores and observes
+    ``u`` (N,) (clipped here to the input limit); in a fleet the others come to rest. Scores and observes
     each, except those whose warm projection failed: they get ``code[i] = NEEDS_COLD`` (the caller
     projects them cold, marks them ``pending`` and calls :func:`env_finish`). Returns their count,
     plus ``ROWS_FULL`` when ``rows`` has no room for the next step's two rows (the caller grows it)."""
@@ -227,9 +227,11 @@ def env_step(
             else:
                 tg[i, :] = 0.0  # a finished sub-environment comes to rest until it restarts
             for j in range(K):
-                ctrl[ctrl_ids[i, j]] = tg[i, j]
+                # A non-finite control makes MuJoCo zero every actuator of the model, the other
+                # vehicles' too: a vehicle whose state is not finite (it stops after this step) gets 0.
+                ctrl[ctrl_ids[i, j]] = tg[i, j] if math.isfinite(tg[i, j]) else 0.0
         mj_step(m, d)
-    warned, culprits = warning_state(mode, warnings, code, qacc, qvel, dadr)
+    warned, culprits = warning_state(mode, warnings, qacc, qvel, dadr)
     cold = 0
     for i in range(count):
         if code[i] != RUNNING:

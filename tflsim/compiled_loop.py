@@ -102,18 +102,21 @@ def follow(path, params, x, y, u_path, seg, dist, at_end, progress, s_last, i):
     return True
 
 
-def warning_state(mode, warnings, status, qacc, qvel, dadr):
-    """(MuJoCo warned, culprits) after a physics step. One vehicle warns in SITE mode, as Rollout
-    reads it; in a fleet a warning stops only the running copies whose motion is not finite
-    (``culprits`` of them; all running ones when there are none: it cannot be placed)."""
+def warning_state(mode, warnings, qacc, qvel, dadr):
+    """(MuJoCo warned, culprits) after a physics step, clearing MuJoCo's warning counters (the next
+    step sees only its own). One vehicle warns in SITE mode, as Rollout reads it; in a fleet a
+    warning stops only the running copies whose motion is not finite (``culprits``: the copies,
+    running or stopped, whose motion is not finite; all running ones when there are none: the
+    warning cannot be placed)."""
     warned = False
     for w in range(len(warnings)):
         warned |= warnings[w] != 0
+        warnings[w] = 0  # read once: the next step sees only its own warnings
     culprits = 0
     if warned and mode == JOINT:
-        for i in range(dadr.shape[0]):
+        for i in range(dadr.shape[0]):  # stopped copies too: one left at NaN warns at every step
             for j in range(dadr.shape[1]):
-                if status[i] == RUNNING and not (math.isfinite(qacc[dadr[i, j]]) and math.isfinite(qvel[dadr[i, j]])):
+                if not (math.isfinite(qacc[dadr[i, j]]) and math.isfinite(qvel[dadr[i, j]])):
                     culprits += 1
                     break
     return warned, culprits
@@ -249,9 +252,11 @@ def run(
                 else:
                     tg[i, :] = 0.0  # a stopped vehicle comes to rest
                 for j in range(K):
-                    ctrl[ctrl_ids[i, j]] = tg[i, j]
+                    # A non-finite control makes MuJoCo zero every actuator of the model, the other
+                    # vehicles' too: a vehicle whose state is not finite (it stops after this step) gets 0.
+                    ctrl[ctrl_ids[i, j]] = tg[i, j] if math.isfinite(tg[i, j]) else 0.0
             mj_step(m, d)
-        warned, culprits = warning_state(mode, warnings, status, qacc, qvel, dadr)
+        warned, culprits = warning_state(mode, warnings, qacc, qvel, dadr)
         cold = False
         for i in range(count):
             if status[i] != RUNNING:

@@ -1,5 +1,11 @@
 """Gymnasium environments: one vehicle following a path, stepped by the simulator's own core.
 
+A step is one compiled call (:class:`tflsim.env_batch.EnvBatch`) on the mujoco backend without
+a scenario, else the Python step on :class:`tflsim.rollout.Rollout`; the two give the same
+numbers to 1e-9 (tested), and the Python step reproduces ``tflsim run --loop python`` bit for bit.
+One difference: in the observation that ends an episode by divergence, the compiled step
+evaluates the transverse coordinates at the last foot point, the Python step at a fresh one.
+
 Registered ids (after ``import tflsim``, or ``gymnasium.make("tflsim:tflsim/Car-v0")``):
 ``tflsim/<Vehicle>-v0`` for every registered vehicle: ``tflsim/Unicycle-v0``, ``tflsim/Car-v0``,
 ``tflsim/Hovercraft-v0``, ``tflsim/Trailer-v0``.

@@ -1,7 +1,7 @@
 """Sub-environments of one task in one MuJoCo model, stepped by one compiled call each step.
 
 :class:`EnvBatch` holds the per-vehicle arrays of :mod:`tflsim.compiled_env`, packed once
-(:mod:`tflsim.packed`) so a step costs one call with two arguments. The single environment
+(:mod:`tflsim.packed`) so a step costs one call with one argument. The single environment
 (:class:`tflsim.env.PathFollowingEnv`) drives a batch of one on the vehicle's own model; the
 vector environment one batch per thread on fleet models.
 """
@@ -129,11 +129,12 @@ class EnvBatch:
           ValueError: a start outside the path's tube.
         """
         task = self.task
-        for k, (i, xi) in enumerate(zip(which, x)):
-            y = task.vehicle.output(xi)
-            p = projections[k] if projections is not None else cold_project(task.path, float(y[0]), float(y[1]))
-            if abs(p.distance) >= task.path.tube_radius:
-                raise ValueError("a start is outside the path's tube; start closer")
+        outputs = [task.vehicle.output(xi) for xi in x]
+        if projections is None:
+            projections = [cold_project(task.path, float(y[0]), float(y[1])) for y in outputs]
+        if any(abs(p.distance) >= task.path.tube_radius for p in projections):  # before changing anything
+            raise ValueError("a start is outside the path's tube; start closer")
+        for i, xi, y, p in zip(which, x, outputs, projections):
             self.x[i], self.y[i] = xi, y
             self.u_path[i], self.seg[i], self.dist[i], self.at_end[i], self.s_last[i] = (
                 p.u, p.segment, p.distance, p.at_end, p.s

@@ -1,9 +1,11 @@
 """A batched gymnasium vector environment: N vehicles in one process, stepped together.
 
 ``gymnasium.make_vec("tflsim/Car-v0", num_envs=N, vectorization_mode="vector_entry_point")``
-gives this class: the N vehicles are copies in one :class:`models.fleet.Fleet` model (joint
-servos, linear cost), and each step (servo targets, physics, projection, observations) runs
-in the compiled functions of :mod:`tflsim.compiled_loop`, instead of N Python environments.
+gives this class: the N vehicles are copies in :class:`models.fleet.Fleet` models (joint
+servos, linear cost; one per thread), and each step (servo targets, physics, checks,
+projection, rewards, episode ends, observations) is one compiled call per model
+(:class:`tflsim.env_batch.EnvBatch`, the single environment's kernel), instead of N Python
+environments.
 Observations, actions, rewards and episode ends are those of :class:`tflsim.env.PathFollowingEnv`
 with ``physics=PhysicsOptions(actuation="joint")`` (without ``include_state`` or scenarios);
 finished sub-environments reset on the next step (gymnasium's next-step autoreset).
@@ -17,6 +19,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -131,6 +134,8 @@ class PathFollowingVectorEnv(VectorEnv):
         if unknown:
             raise ValueError(f"reset options {sorted(unknown)} unknown; use s, offset or heading_offset (each (N,))")
         which = np.arange(self.num_envs)
+        for _, batch in self._batches or ():  # the same seed, the same episodes: MuJoCo's data afresh too
+            mujoco.mj_resetData(batch.plant.model, batch.plant.data)
         self._start(self._draw(which, options), which)
         return self._observations(), {}
 
