@@ -23,7 +23,6 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import replace
 
 import gymnasium as gym
 import mujoco
@@ -61,26 +60,39 @@ def raw_step_us(physics: VehiclePhysics, steps: int = 20000) -> tuple[float, flo
     return python, (time.perf_counter() - start) / steps * 1e6
 
 
+def _recorded_run_us(car, track, options: SimulationOptions) -> float:
+    """Microseconds per physics step of a run with the recording streamed, as `tflsim run` does it."""
+    with tempfile.TemporaryDirectory() as folder:
+        start = time.perf_counter()
+        with RecordingWriter(track, f"{folder}/r.rrd", vehicle=car, properties={}) as writer:
+            result = simulate(
+                car, track, make_controller("tfl", car, track), options=options, on_chunk=writer.add, keep_rows=False
+            )
+            writer.close(result)
+        total = time.perf_counter() - start
+    return total / (end_step(options.duration, options.control_period) + 1) * 1e6
+
+
 def one_vehicle() -> list[str]:
-    """TFL at every physics step with the recording streamed as `tflsim run` does it, against raw mj_step."""
+    """TFL at every physics step with the recording streamed as `tflsim run` does it, against raw
+    mj_step: three rounds, each the raw loop then the runs, best of each (the load changes fast)."""
     car, track = get_vehicle("car"), get_path("indy")
     physics = VehiclePhysics.build(car)
-    raw, raw_c = raw_step_us(physics)
     dt = PhysicsOptions().timestep
+    cases = [(True, 50.0), (True, 5.0), (False, 2.0)]
+    for compiled, _ in cases:  # compiles (or loads) outside the timing
+        options = SimulationOptions(duration=0.01, control_period=dt, compiled=compiled)
+        simulate(car, track, make_controller("tfl", car, track), options=options)
+    raw = raw_c = math.inf
+    loops = dict.fromkeys(cases, math.inf)
+    for _ in range(3):
+        python, c_loop = raw_step_us(physics)
+        raw, raw_c = min(raw, python), min(raw_c, c_loop)
+        for compiled, duration in cases:
+            options = SimulationOptions(duration=duration, control_period=dt, compiled=compiled)
+            loops[compiled, duration] = min(loops[compiled, duration], _recorded_run_us(car, track, options))
     rows = []
-    for compiled, duration in ((True, 50.0), (True, 5.0), (False, 2.0)):
-        options = SimulationOptions(duration=duration, control_period=dt, compiled=compiled)
-        simulate(car, track, make_controller("tfl", car, track), options=replace(options, duration=0.01))  # warm
-        with tempfile.TemporaryDirectory() as folder:
-            start = time.perf_counter()
-            with RecordingWriter(track, f"{folder}/r.rrd", vehicle=car, properties={}) as writer:
-                result = simulate(
-                    car, track, make_controller("tfl", car, track), options=options, on_chunk=writer.add,
-                    keep_rows=False,
-                )  # fmt: skip
-                writer.close(result)
-            total = time.perf_counter() - start
-        loop = total / (end_step(duration, dt) + 1) * 1e6
+    for (compiled, duration), loop in loops.items():
         what = "compiled loop (the default)" if compiled else "Python loop (compiled=False)"
         rows.append(
             f"| car on indy, TFL at every 0.5 ms physics step, recording streamed, {duration:g} s, {what} | "
@@ -187,16 +199,19 @@ def env_step() -> list[str]:
         actions = np.zeros((count, 1))
         envs.step(actions)  # compiles (or loads) outside the timing
         steps = max(20, 200_000 // count)
-        start = time.perf_counter()
-        for _ in range(steps):
-            envs.step(actions)
-        rate = steps * count / (time.perf_counter() - start)
+        rate = 0.0
+        for _ in range(3):  # best of three
+            start = time.perf_counter()
+            for _ in range(steps):
+                envs.step(actions)
+            rate = max(rate, steps * count / (time.perf_counter() - start))
         envs.close()
         car, track = get_vehicle("car"), get_path("indy")
         starts = [InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)]
-        fleet = simulate_fleet(
-            car, track, starts, duration=steps * 5e-4, threads=2, record_every=100
-        ).vehicle_steps_per_s
+        fleet = max(
+            simulate_fleet(car, track, starts, duration=steps * 5e-4, threads=2, record_every=100).vehicle_steps_per_s
+            for _ in range(3)
+        )
         rows.append(
             f"| batched vector env, {count} cars (a fleet, 2 threads), one physics step each | "
             f"{rate / 1e6:.3f} M vehicle-steps/s ({rate * ours / 1e6:.0f}x one env's rate) | "
@@ -213,8 +228,11 @@ def path_length() -> list[str]:
     for count in (40, 100_000):
         angle = np.linspace(0.0, 2 * np.pi, count, endpoint=False)
         loop = spline_through(np.c_[800 * np.cos(angle), 500 * np.sin(angle)], closed=True, name=f"{count}")
-        result = simulate(car, loop, make_controller("tfl", car, loop), options=SimulationOptions(duration=4.0))
-        costs[count] = result.wall_time / len(result.times) * 1e6
+        runs = [  # best of three: a run is ~25 ms, not much longer than this machine's hiccups
+            simulate(car, loop, make_controller("tfl", car, loop), options=SimulationOptions(duration=4.0))
+            for _ in range(3)
+        ]
+        costs[count] = min(run.wall_time / len(run.times) for run in runs) * 1e6
     return [
         f"| closed loop on a 40-waypoint and a 100,000-waypoint path | {costs[40]:.1f} and {costs[100_000]:.1f} "
         f"us/step | | {costs[100_000] / costs[40]:.2f}x (goal <= 1.5x) |"
