@@ -107,7 +107,7 @@ class PathFollowingVectorEnv(VectorEnv):
         )
         self.threads = threads
         self._batches: list[tuple[slice, EnvBatch]] | None = None
-        self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
+        self._pool = ThreadPoolExecutor(threads - 1) if threads > 1 else None  # the caller steps a shard too
 
     def _draw(self, which: np.ndarray, options: dict[str, Any]) -> np.ndarray:
         a = min(self.offset_range, self.path.tube_radius / 2)
@@ -192,8 +192,12 @@ class PathFollowingVectorEnv(VectorEnv):
         if self._pool is None:
             for shard in self._batches:
                 job(shard)
-        else:
-            list(self._pool.map(job, self._batches))
+            return
+        # The first shard on the calling thread: one hand-off less a step (tens of us at N = 1,000).
+        others = [self._pool.submit(job, shard) for shard in self._batches[1:]]
+        job(self._batches[0])
+        for future in others:
+            future.result()
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._pool is not None:
