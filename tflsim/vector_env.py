@@ -43,8 +43,9 @@ class PathFollowingVectorEnv(VectorEnv):
     Args: as :class:`tflsim.env.PathFollowingEnv` (``vehicle``, ``path``, ``vehicle_params``,
     ``control_period``, ``physics``, ``time_limit``, ``offset_range``, ``heading_range``,
     ``random_start``, the reward weights, ``lookahead``), plus ``num_envs`` and ``threads`` (fleet
-    models stepped in parallel); the physics is always the fleet's joint servos
-    (``physics.actuation`` is set to ``"joint"``).
+    models stepped in parallel: each step's hand-off between threads costs about 0.1 ms, so they
+    pay off from several hundred vehicles a thread); the physics is always the fleet's joint
+    servos (``physics.actuation`` is set to ``"joint"``).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012 (gymnasium's convention)
