@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 import tflsim  # noqa: F401  (registers the ids)
 from controllers import make_controller
 from models import PhysicsOptions
+from tflsim import compiled_loop as loop
 from tflsim.metrics import metrics
 from tflsim.policy import ControllerPolicy
 from tflsim.recording import read_recording
@@ -257,3 +258,22 @@ def test_any_controller_acts_in_the_trailer_env():
     obs, info = env.reset(seed=0)
     obs, _, terminated, _, info = env.step(policy(obs, info))
     assert not terminated and not policy.controller.is_tfl
+
+
+def test_the_compiled_step_hands_a_failed_warm_start_to_the_cold_projection():
+    env = gym.make("tflsim/Car-v0", path="indy", compiled=True).unwrapped
+    env.reset(seed=2)
+    for _ in range(5):
+        env.step(np.array([0.01]))
+    batch = env._batch
+    warm = (float(batch.u_path[0]), int(batch.seg[0]), float(batch.dist[0]), float(batch.progress[0]))
+    batch.u_path[0] += 3.0  # as if the warm start had failed far from the foot
+    batch.seg[0] = (batch.seg[0] + 2) % len(env.path.breaks[:-1])
+    batch.progress[0] -= 1.0
+    batch.code[0] = loop.NEEDS_COLD
+    batch._hand_back(1)  # what env_step's return of one cold projection triggers
+    assert batch.code[0] == loop.RUNNING
+    assert float(batch.u_path[0]) == pytest.approx(warm[0], abs=1e-9) and int(batch.seg[0]) == warm[1]
+    assert float(batch.dist[0]) == pytest.approx(warm[2], abs=1e-9)
+    # Progress: the cold foot's arc length against the last one (the wrong foot's step is undone).
+    assert float(batch.progress[0]) == pytest.approx(warm[3] - 1.0, abs=1e-9)
