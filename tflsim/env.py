@@ -127,7 +127,7 @@ class PathFollowingEnv(gym.Env):
       include_state, include_transverse: observation parts.
       render_mode: ``"rgb_array"`` (MuJoCo's offscreen renderer, a top view following the
         vehicle) or ``"rerun"`` (each episode written to ``rrd_path``, formatted with ``episode``).
-      compiled: step in compiled code (:mod:`tflsim.compiled_env`: one call a step, about 20x
+      compiled: step in compiled code (:mod:`tflsim.compiled_env`: one call a step, 10-15x
         faster, the same numbers to 1e-9) or in Python (``False``); ``None``: compiled where it
         applies (the mujoco backend, no scenario, a path with compiled geometry).
     """
