@@ -178,11 +178,26 @@ def newton(p, y1, y2, u, seg):
 
 
 @numba.njit(nogil=True, cache=True, inline="always")
+def interval_of(table, value):
+    """``j`` of the interval ``table[j] <= value < table[j + 1]`` of the increasing, near-uniform
+    ``table`` (clamped to the first and last), as ``searchsorted(side="right") - 1``: from the
+    interval a uniform table would hold, moved to the right one (a binary search over a table of
+    thousands mispredicts ~log2(k) times; a walk far from uniform would cost more)."""
+    last = len(table) - 2
+    guess = (value - table[0]) * (last + 1) / (table[last + 1] - table[0])
+    j = min(max(int(guess), 0), last) if math.isfinite(guess) else 0
+    while j > 0 and table[j] > value:
+        j -= 1
+    while j < last and table[j + 1] <= value:
+        j += 1
+    return j
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
 def s_at(p, u):
     """:meth:`Path.s_at`: arc length (m) at ``u``, in [0, length) on a closed path."""
-    table = p.table_u
-    j = np.searchsorted(table, u, side="right") - 1
-    j = min(max(j, 0), len(table) - 2)
+    table = p.table_u  # not near-uniform in u: a binary search (interval_of would walk far)
+    j = min(max(np.searchsorted(table, u, side="right") - 1, 0), len(table) - 2)
     z = 2.0 * (u - table[j]) / (table[j + 1] - table[j]) - 1.0
     c = p.cheb  # indexed in place, as in eval2
     b1 = b2 = 0.0

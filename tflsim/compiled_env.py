@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from paths.compiled import distance_jet, eval2, s_at
+from paths.compiled import distance_jet, eval2, interval_of, s_at
 from tflsim.compiled_loop import (
     BACK_PAST_START,
     FINISHED,
@@ -143,14 +143,7 @@ def observe(
     for a in range(len(lookahead)):
         ahead = s + lookahead[a]
         ahead = ahead % path.length if path.closed else min(max(ahead, 0.0), path.length)
-        # np.interp, by hand (numba's costs ~0.2 us a call here), from the interval a uniform table
-        # would hold, moved to the one that holds ``ahead`` (a binary search mispredicts ~12 times).
-        last = len(curve_s) - 2
-        j = min(max(int((ahead - curve_s[0]) * (last + 1) / (curve_s[last + 1] - curve_s[0])), 0), last)
-        while j > 0 and curve_s[j] > ahead:
-            j -= 1
-        while j < last and curve_s[j + 1] <= ahead:
-            j += 1
+        j = interval_of(curve_s, ahead)  # np.interp, by hand: numba's costs ~0.2 us a call here
         slope = (curve_k[j + 1] - curve_k[j]) / (curve_s[j + 1] - curve_s[j])
         obs[i, 3 + a] = slope * (ahead - curve_s[j]) + curve_k[j]
     k = 3 + len(lookahead)
