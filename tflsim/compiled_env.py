@@ -1,7 +1,7 @@
 """The gymnasium environments' step compiled: physics, checks, projection, reward, episode end and
 observation of N sub-environments in one call (:class:`tflsim.env_batch.EnvBatch` drives it).
 
-Like :func:`tflsim.compiled_loop.run`, :func:`env_step` and :func:`env_finish` are templates:
+Like :func:`tflsim.compiled_loop.run`, :func:`env_step` is a template:
 :func:`tflsim.compiled_loop.loop_source` copies them into each vehicle's generated module,
 where ``law``, ``xdot``, ``output``, ``output_velocity`` and ``mj_step`` are the vehicle's own,
 with a packed wrapper each (:mod:`tflsim.packed`) so that a call costs one argument.
@@ -39,8 +39,10 @@ TIME_LIMIT = 9
 #: weights (progress, error, effort), time limit (s).
 TIMESTEP, PERIOD, LIMIT, W_PROGRESS, W_ERROR, W_EFFORT, TIME_LIMIT_S = range(7)
 #: Indices of ``flags`` (int64): actuation mode, physics steps a period, observe the transverse
-#: coordinates (their count, else 0), observe the state (1/0), score the pending ones (1/0).
-MODE, SUBSTEPS, OBSERVE_XI, OBSERVE_STATE, SCORE = range(5)
+#: coordinates (their count, else 0), observe the state (1/0); FINISH: the call finishes the
+#: ``pending`` sub-environments instead of stepping (1: score them, after a cold projection;
+#: 2: fresh starts, observed only; 0: a step).
+MODE, SUBSTEPS, OBSERVE_XI, OBSERVE_STATE, FINISH = range(5)
 #: Columns of ``report`` (N, 14), what a one-vehicle env reads back in one ``tolist()``: time (s),
 #: arc length of the foot (m), progress (m), signed distance (m), the foot's path parameter and
 #: segment, at an open path's end (1/0), foot point (m), output point (m), reward, code, slip (m/s).
@@ -56,7 +58,7 @@ SCRATCH = 32
 law = output = output_velocity = mj_step = None
 R = JET = N = K = 0
 
-#: The parameters of env_step and env_finish, for :func:`tflsim.packed.pack` (kind per parameter).
+#: The parameters of env_step, for :func:`tflsim.packed.pack` (kind per parameter).
 ARGUMENTS = (
     ("m", "int"), ("d", "int"), ("qpos", "f8_1"), ("qvel", "f8_1"), ("qacc", "f8_1"), ("ctrl", "f8_1"),
     ("act_vel", "f8_1"), ("warnings", "i4_1"), ("qadr", "i8_2"), ("dadr", "i8_2"), ("ctrl_ids", "i8_2"),
@@ -197,11 +199,27 @@ def env_step(
     fresh, code, reward, pending, obs, rows, row_count, report, scratch,
 ):  # fmt: skip
     """One control period of every running sub-environment (``code[i] == RUNNING``) under inputs
-    ``u`` (N,) (clipped here to the input limit); in a fleet the others come to rest. Scores and observes
-    each, except those whose warm projection failed: they get ``code[i] = NEEDS_COLD`` (the caller
-    projects them cold, marks them ``pending`` and calls :func:`env_finish`). Returns their count,
-    plus ``ROWS_FULL`` when ``rows`` has no room for the next step's two rows (the caller grows it)."""
+    ``u`` (N,) (clipped here to the input limit); in a fleet the others come to rest. Scores and
+    observes each, except those whose warm projection failed: they get ``code[i] = NEEDS_COLD``
+    (the caller projects them cold, marks them ``pending`` and calls again with ``flags[FINISH]``).
+    Returns their count, plus ``ROWS_FULL`` when ``rows`` has no room for the next step's two rows
+    (the caller grows it).
+
+    With ``flags[FINISH]`` set: the rest of a step for the ``pending`` sub-environments (cleared
+    here), scored (1, after a cold projection) or not (2, a fresh start), and observed."""
     count, n = qadr.shape[0], x.shape[1]
+    if flags[FINISH] > 0:
+        for i in range(count):
+            if pending[i]:
+                pending[i] = False
+                if flags[FINISH] == 1:
+                    code[i] = RUNNING
+                conclude(
+                    i, flags[FINISH] == 1, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u,
+                    steps, u_path, seg, dist, at_end, y, progress, s_last, before, open_target, slip, x, previous,
+                    fresh, code, reward, obs, rows, row_count, report, scratch,
+                )  # fmt: skip
+        return 0
     mode, period, limit = flags[MODE], config[PERIOD], config[LIMIT]
     xd, uu = scratch[:n], scratch[n : n + 1]  # the physics phase's work space (observe reuses it later)
     for i in range(count):
@@ -249,23 +267,3 @@ def env_step(
     if rows.shape[0] > 0 and row_count[0] + 2 > rows.shape[0]:
         cold += ROWS_FULL
     return cold
-
-
-def env_finish(
-    m, d, qpos, qvel, qacc, ctrl, act_vel, warnings, qadr, dadr, ctrl_ids, servo_targets, P, S, pos_states,
-    rate_states, rate_joints, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u, steps,
-    u_path, seg, dist, at_end, y, progress, s_last, before, open_target, slip_limit, slip, tg, x, previous,
-    fresh, code, reward, pending, obs, rows, row_count, report, scratch,
-):  # fmt: skip
-    """The rest of :func:`env_step` for the ``pending`` sub-environments (cleared here): scored
-    (``flags[SCORE]``: after a cold projection; else a fresh start, observed only) and observed."""
-    for i in range(qadr.shape[0]):
-        if pending[i]:
-            pending[i] = False
-            if flags[SCORE] > 0:
-                code[i] = RUNNING
-            conclude(
-                i, flags[SCORE] > 0, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u, steps,
-                u_path, seg, dist, at_end, y, progress, s_last, before, open_target, slip, x, previous, fresh, code,
-                reward, obs, rows, row_count, report, scratch,
-            )  # fmt: skip

@@ -306,7 +306,7 @@ def _constants(module) -> list[str]:
 
 def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
     """The generated module for ``spec``: its law, twin and output as numba functions, then :func:`run`
-    and the environments' :func:`tflsim.compiled_env.env_step` and ``env_finish`` (with packed wrappers)."""
+    and the environments' :func:`tflsim.compiled_env.env_step` (with its packed wrapper)."""
     from tflsim import compiled_env  # it builds on this module's functions
 
     law_info, _ = abstract_law(spec, relative_degree)
@@ -337,12 +337,8 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
         ),
         # Not inlined: a call of over 30 arguments is compiled as f(*args), which numba cannot inline.
         "@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(compiled_env.conclude),
-        *(
-            "@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(f)
-            for f in (run, compiled_env.env_step, compiled_env.env_finish)
-        ),
+        *("@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(f) for f in (run, compiled_env.env_step)),
         unpack_source("env_step_packed", "env_step", compiled_env.ARGUMENTS),
-        unpack_source("env_finish_packed", "env_finish", compiled_env.ARGUMENTS),
     ]
     return "\n".join(parts)
 
@@ -354,8 +350,8 @@ def closed_loop(spec: VehicleSpec, relative_degree: int | None = None):
 
 @functools.cache
 def generated(spec: VehicleSpec, relative_degree: int | None = None):
-    """The generated module for ``spec`` (its :func:`run`, ``env_step``, ``env_finish`` and their packed
-    wrappers), written once to the cache folder, content-addressed, and imported."""
+    """The generated module for ``spec`` (its :func:`run`, ``env_step`` and ``env_step``'s packed
+    wrapper), written once to the cache folder, content-addressed, and imported."""
     from tflsim import compiled_env, packed
 
     source = loop_source(spec, relative_degree)

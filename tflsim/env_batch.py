@@ -119,7 +119,6 @@ class EnvBatch:
         self._keep = arrays  # the table holds addresses: keep what they point to
         self._table, self._scalars = pack(compiled_env.ARGUMENTS, arrays)
         self._step_packed = self.task.module.env_step_packed
-        self._finish_packed = self.task.module.env_finish_packed
 
     def start(self, which: np.ndarray, x: np.ndarray, *, projections: list[Projection] | None = None) -> None:
         """Start vehicles ``which`` (k,) at states ``x`` (k, n), already placed in the model, with
@@ -179,8 +178,11 @@ class EnvBatch:
         return self.rows[: self.row_count[0]]
 
     def _finish(self, *, score: bool) -> None:
-        self.flags[compiled_env.SCORE] = int(score)
-        self._finish_packed(self._table)
+        self.flags[compiled_env.FINISH] = 1 if score else 2
+        try:
+            self._step_packed(self._table)
+        finally:
+            self.flags[compiled_env.FINISH] = 0
 
     def _grow_rows(self) -> None:
         rows = np.full((2 * len(self.rows), self.rows.shape[1]), np.nan)
