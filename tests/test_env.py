@@ -147,7 +147,8 @@ def test_compiled_true_names_why_it_does_not_apply():
         gym.make("tflsim/Car-v0", backend="ode", compiled=True)
     with pytest.raises(ValueError, match="scenario"):
         gym.make("tflsim/Car-v0", scenario="stall", compiled=True)
-    assert gym.make("tflsim/Car-v0", scenario="stall").unwrapped._batch is None  # auto: the Python step
+    assert gym.make("tflsim/Car-v0", scenario="stall").unwrapped._task is None  # auto: the Python step
+    assert gym.make("tflsim/Car-v0").unwrapped._task is not None  # auto: compiled
 
 
 def test_leaving_the_tube_terminates_and_an_open_path_end_truncates():

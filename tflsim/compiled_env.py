@@ -43,12 +43,11 @@ TIMESTEP, PERIOD, LIMIT, W_PROGRESS, W_ERROR, W_EFFORT, TIME_LIMIT_S = range(7)
 #: ``pending`` sub-environments instead of stepping (1: score them, after a cold projection;
 #: 2: fresh starts, observed only; 0: a step).
 MODE, SUBSTEPS, OBSERVE_XI, OBSERVE_STATE, FINISH = range(5)
-#: Columns of ``report`` (N, 14), what a one-vehicle env reads back in one ``tolist()``: time (s),
-#: arc length of the foot (m), progress (m), signed distance (m), the foot's path parameter and
-#: segment, at an open path's end (1/0), foot point (m), output point (m), reward, code, slip (m/s).
-REPORT_COLUMNS = ("T", "ARC", "PROGRESS", "DIST", "U_PATH", "SEGMENT", "AT_END", "FOOT_X", "FOOT_Y", "Y_X", "Y_Y",
-                  "REWARD", "CODE", "SLIP")  # fmt: skip
-(T, ARC, PROGRESS, DIST, U_PATH, SEGMENT, AT_END, FOOT_X, FOOT_Y, Y_X, Y_Y, REWARD, CODE, SLIP) = range(14)
+#: Columns of ``report`` (N, REPORT_WIDTH), what a one-vehicle env reads back in one ``tolist()``:
+#: time (s), arc length of the foot (m), progress (m), signed distance (m), the foot's path
+#: parameter and segment, at an open path's end (1/0), foot point (m), reward, code, slip (m/s).
+(T, ARC, PROGRESS, DIST, U_PATH, SEGMENT, AT_END, FOOT_X, FOOT_Y, REWARD, CODE, SLIP) = range(12)
+REPORT_WIDTH = SLIP + 1
 #: Added to env_step's count of cold projections when its row log is nearly full.
 ROWS_FULL = 1 << 20
 #: Length of ``scratch`` (float64), the compiled step's work space (at least n + 1 and 16 + r).
@@ -166,12 +165,12 @@ def observe(
     obs[i, k + 2 * N], obs[i, k + 2 * N + 1] = y[i, 0], y[i, 1]
 
 
-def report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, y, reward, code, slip, report):
+def report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, reward, code, slip, report):
     """Vehicle ``i``'s numbers into ``report[i]`` (its foot point is written by :func:`observe`)."""
     r = report[i]
     r[T], r[ARC], r[PROGRESS], r[DIST] = steps[i] * period, s_last[i], progress[i], dist[i]
     r[U_PATH], r[SEGMENT], r[AT_END] = u_path[i], seg[i], 1.0 if at_end[i] else 0.0
-    r[Y_X], r[Y_Y], r[REWARD], r[CODE], r[SLIP] = y[i, 0], y[i, 1], reward[i], code[i], slip[i]
+    r[REWARD], r[CODE], r[SLIP] = reward[i], code[i], slip[i]
 
 
 def conclude(
@@ -187,7 +186,7 @@ def conclude(
               reward)  # fmt: skip
     observe(i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, x, y, previous, fresh, obs,
             report, scratch)  # fmt: skip
-    report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, y, reward, code, slip, report)
+    report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, reward, code, slip, report)
     if scored and code[i] != RUNNING:
         log_row(i, steps[i] * period, math.nan, x, dist, progress, slip, y, s_last, rows, row_count)
 

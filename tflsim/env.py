@@ -202,10 +202,11 @@ class PathFollowingEnv(gym.Env):
         self.episode = 0
         self._renderer = None
         self._ended = True
-        self._batch = self._compiled_batch(compiled, scenario)
+        self._task = self._compiled_task(compiled, scenario)
+        self._batch: EnvBatch | None = None  # the compiled step's batch of one, from the first reset
 
-    def _compiled_batch(self, compiled: bool | None, scenario: str) -> EnvBatch | None:
-        """The compiled step's batch of one, or ``None`` for the Python step.
+    def _compiled_task(self, compiled: bool | None, scenario: str) -> EnvTask | None:
+        """The compiled step's task, or ``None`` for the Python step.
 
         Raises:
           ValueError: ``compiled=True`` where the compiled step does not apply (names why).
@@ -227,7 +228,7 @@ class PathFollowingEnv(gym.Env):
         if compiled is False:
             return None
         relative_degree = 3 if self.vehicle.name == "trailer" else None
-        task = EnvTask(
+        return EnvTask(
             vehicle=self.vehicle,
             path=self.path,
             path_data=data,
@@ -241,16 +242,13 @@ class PathFollowingEnv(gym.Env):
             observe_state=self.include_state,
             max_slip_ratio=self.rollout.max_slip_ratio,
         )
-        return EnvBatch(task, self._plant_now(), rows=1024)
 
     def _plant_now(self) -> Plant:
-        """The rollout's model and data, for the compiled step."""
+        """The rollout's model and the data its reset made, for the compiled step."""
         plant = self.rollout.plant
         if plant.fleet is not None:
-            return joint_plant(plant.fleet, plant.data if hasattr(plant, "data") else mujoco.MjData(plant.fleet.model))
-        return own_model_plant(
-            plant.physics, plant.data if hasattr(plant, "data") else mujoco.MjData(plant.physics.model)
-        )
+            return joint_plant(plant.fleet, plant.data)
+        return own_model_plant(plant.physics, plant.data)
 
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
@@ -279,8 +277,11 @@ class PathFollowingEnv(gym.Env):
         self._ended, self._reason, self._failed = False, "", False
         self._measured = self.rollout.measured_state()
         self._previous_output = None
-        if self._batch is not None:
-            self._batch.use(self._plant_now())
+        if self._task is not None:
+            if self._batch is None:
+                self._batch = EnvBatch(self._task, self._plant_now(), rows=1024)
+            else:
+                self._batch.use(self._plant_now())  # a new MjData each reset: repack
             self._batch.start(np.array([0]), self.rollout.x[None], projections=[self.rollout.projection])
             row = self._batch.obs[0].copy()
             return row[: self._observation_size], self._info_compiled("", self._batch.report[0].tolist(), row)

@@ -77,7 +77,7 @@ class EnvBatch:
         # Each row: the observation, then the state twice and the output point (see compiled_env.observe).
         self.obs = np.zeros((count, task.observation_size + 2 * n + 2))
         self.rows, self.row_count = np.full((rows, 10 + n), np.nan), np.zeros(1, dtype=np.int64)
-        self.report, self.scratch = np.zeros((count, len(compiled_env.REPORT_COLUMNS))), np.zeros(compiled_env.SCRATCH)
+        self.report, self.scratch = np.zeros((count, compiled_env.REPORT_WIDTH)), np.zeros(compiled_env.SCRATCH)
         lower, upper = vehicle.state_bounds()
         sm = plant.state_map
         self._constants = {
@@ -164,10 +164,6 @@ class EnvBatch:
             self.s_last[i] = p.s
             self.pending[i] = True
         self._finish(score=True)
-
-    def projection(self, i: int) -> Projection:
-        """Vehicle ``i``'s projection now."""
-        return projection_of(self.report[i].tolist(), self.task.path)
 
     def observations(self) -> np.ndarray:
         """The observations, (N, size) (a copy)."""

@@ -86,13 +86,6 @@ class PathFollowingVectorEnv(VectorEnv):
         self.time_limit = time_limit if time_limit is not None else 1.5 * self.path.length / nominal
         self.offset_range, self.heading_range, self.random_start = offset_range, heading_range, random_start
         self.weights = (progress_weight, error_weight, effort_weight)
-        limit = self.vehicle.input_limit
-        self.single_action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
-        self.single_observation_space = gym.spaces.Box(
-            -np.inf, np.inf, shape=(3 + len(self.lookahead) + r,), dtype=np.float64
-        )
-        self.action_space = batch_space(self.single_action_space, num_envs)
-        self.observation_space = batch_space(self.single_observation_space, num_envs)
         self._task = EnvTask(
             vehicle=self.vehicle,
             path=self.path,
@@ -106,6 +99,12 @@ class PathFollowingVectorEnv(VectorEnv):
             observe_xi=r,
             observe_state=False,
         )
+        limit = self.vehicle.input_limit
+        self.single_action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
+        size = (self._task.observation_size,)
+        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, shape=size, dtype=np.float64)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.threads = threads
         self._batches: list[tuple[slice, EnvBatch]] | None = None
         self._pool = ThreadPoolExecutor(threads - 1) if threads > 1 else None  # the caller steps a shard too
