@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from paths.compiled import distance_jet, eval2, interval_of, s_at
+from paths.compiled import distance_jet, eval2, interval_of
 from tflsim.compiled_loop import (
     BACK_PAST_START,
     FINISHED,
@@ -116,12 +116,13 @@ def score(
 
 
 def observe(
-    i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, x, y, previous, fresh, obs,
-    report, scratch,
+    i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, s_last, x, y, previous, fresh,
+    obs, report, scratch,
 ):  # fmt: skip
     """Vehicle ``i``'s observation into ``obs[i]`` (:class:`tflsim.env.PathFollowingEnv`'s table):
     cross-track error, heading error, speed (the output point's motion over the last period, or its
-    model velocity on a fresh start), the curvature at ``lookahead`` (L,) m ahead from the table
+    model velocity on a fresh start), the curvature at ``lookahead`` (L,) m ahead of the foot
+    (``s_last[i]``) from the table
     ``(curve_s, curve_k)``, the transverse coordinates (non-finite ones as 0), the state; then
     the state twice and the output point ``y[i]`` (a one-vehicle env's info, copied at once); and
     the foot point into ``report[i]`` (``scratch``: work space, no allocation per call)."""
@@ -140,10 +141,12 @@ def observe(
         obs[i, 2] = math.hypot(point[0] - previous[i, 0], point[1] - previous[i, 1]) / period
     previous[i, 0], previous[i, 1] = point[0], point[1]
     fresh[i] = False
-    s = s_at(path, u_path[i])
     for a in range(len(lookahead)):
-        ahead = s + lookahead[a]
-        ahead = ahead % path.length if path.closed else min(max(ahead, 0.0), path.length)
+        ahead = s_last[i] + lookahead[a]
+        if not path.closed:
+            ahead = min(max(ahead, 0.0), path.length)
+        elif ahead < 0.0 or ahead >= path.length:  # a float modulo costs ~20 ns: only when it changes ahead
+            ahead %= path.length
         j = interval_of(curve_s, ahead)  # np.interp, by hand: numba's costs ~0.2 us a call here
         slope = (curve_k[j + 1] - curve_k[j]) / (curve_s[j + 1] - curve_s[j])
         obs[i, 3 + a] = slope * (ahead - curve_s[j]) + curve_k[j]
@@ -173,24 +176,6 @@ def report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, re
     r[REWARD], r[CODE], r[SLIP] = reward[i], code[i], slip[i]
 
 
-def conclude(
-    i, scored, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u, steps, u_path, seg, dist,
-    at_end, y, progress, s_last, before, open_target, slip, x, previous, fresh, code, reward, obs, rows, row_count,
-    report, scratch,
-):  # fmt: skip
-    """Vehicle ``i`` after its step (``scored``; else a fresh start): its episode end and reward,
-    observation, report, and the row of the state an episode ended in (with no input)."""
-    period = config[PERIOD]
-    if scored:
-        score(i, path, lower, upper, config, u, steps, dist, at_end, progress, s_last, before, open_target, x, code,
-              reward)  # fmt: skip
-    observe(i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, x, y, previous, fresh, obs,
-            report, scratch)  # fmt: skip
-    report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, reward, code, slip, report)
-    if scored and code[i] != RUNNING:
-        log_row(i, steps[i] * period, math.nan, x, dist, progress, slip, y, s_last, rows, row_count)
-
-
 def env_step(
     m, d, qpos, qvel, qacc, ctrl, act_vel, warnings, qadr, dadr, ctrl_ids, servo_targets, P, S, pos_states,
     rate_states, rate_joints, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u, steps,
@@ -207,62 +192,64 @@ def env_step(
     With ``flags[FINISH]`` set: the rest of a step for the ``pending`` sub-environments (cleared
     here), scored (1, after a cold projection) or not (2, a fresh start), and observed."""
     count, n = qadr.shape[0], x.shape[1]
-    if flags[FINISH] > 0:
-        for i in range(count):
-            if pending[i]:
-                pending[i] = False
-                if flags[FINISH] == 1:
-                    code[i] = RUNNING
-                conclude(
-                    i, flags[FINISH] == 1, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u,
-                    steps, u_path, seg, dist, at_end, y, progress, s_last, before, open_target, slip, x, previous,
-                    fresh, code, reward, obs, rows, row_count, report, scratch,
-                )  # fmt: skip
-        return 0
     mode, period, limit = flags[MODE], config[PERIOD], config[LIMIT]
-    xd, uu = scratch[:n], scratch[n : n + 1]  # the physics phase's work space (observe reuses it later)
-    for i in range(count):
-        u[i] = min(max(u[i], -limit), limit)
-        before[i] = progress[i]
-        if code[i] == RUNNING:
-            log_row(i, steps[i] * period, u[i], x, dist, progress, slip, y, s_last, rows, row_count)
-    for _ in range(flags[SUBSTEPS]):
-        for i in range(count):
-            if mode == SITE:
-                ctrl[ctrl_ids[i, 0]] = u[i]
-                continue
-            read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
-            if code[i] == RUNNING:
-                servo_targets_of(x[i], params, u[i], P, rate_states, rate_joints, config[TIMESTEP], xd, uu, tg[i])
-            else:
-                tg[i, :] = 0.0  # a finished sub-environment comes to rest until it restarts
-            for j in range(K):
-                # A non-finite control makes MuJoCo zero every actuator of the model, the other
-                # vehicles' too: a vehicle whose state is not finite (it stops after this step) gets 0.
-                ctrl[ctrl_ids[i, j]] = tg[i, j] if math.isfinite(tg[i, j]) else 0.0
-        mj_step(m, d)
-    warned, culprits = warning_state(mode, warnings, qacc, qvel, dadr)
     cold = 0
+    if flags[FINISH] == 0:
+        xd, uu = scratch[:n], scratch[n : n + 1]  # the physics phase's work space (observe reuses it later)
+        for i in range(count):
+            u[i] = min(max(u[i], -limit), limit)
+            before[i] = progress[i]
+            if code[i] == RUNNING:
+                log_row(i, steps[i] * period, u[i], x, dist, progress, slip, y, s_last, rows, row_count)
+        for _ in range(flags[SUBSTEPS]):
+            for i in range(count):
+                if mode == SITE:
+                    ctrl[ctrl_ids[i, 0]] = u[i]
+                    continue
+                read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
+                if code[i] == RUNNING:
+                    servo_targets_of(x[i], params, u[i], P, rate_states, rate_joints, config[TIMESTEP], xd, uu, tg[i])
+                else:
+                    tg[i, :] = 0.0  # a finished sub-environment comes to rest until it restarts
+                for j in range(K):
+                    # A non-finite control makes MuJoCo zero every actuator of the model, the other
+                    # vehicles' too: a vehicle whose state is not finite (it stops after this step) gets 0.
+                    ctrl[ctrl_ids[i, j]] = tg[i, j] if math.isfinite(tg[i, j]) else 0.0
+            mj_step(m, d)
+        warned, culprits = warning_state(mode, warnings, qacc, qvel, dadr)
+        for i in range(count):
+            if code[i] != RUNNING:
+                read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
+                continue
+            steps[i] += 1
+            why = settle(
+                mode, i, qpos, qvel, qacc, act_vel, qadr, dadr, ctrl_ids, servo_targets, S, pos_states, rate_states,
+                rate_joints, warned, culprits, slip_limit, tg, x, slip,
+            )  # fmt: skip
+            if why == RUNNING and not follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i):
+                why = NEEDS_COLD
+            code[i] = why
+            if why == NEEDS_COLD:
+                cold += 1
+            else:
+                pending[i] = True
+    scored = flags[FINISH] != 2
+    # One loop concludes both a step and a hand-back: its calls inline (numba cannot inline a call of
+    # over 30 arguments, which CPython compiles as f(*args); such a call had cost ~0.24 us a vehicle).
     for i in range(count):
-        if code[i] != RUNNING:
-            read_state(qpos, qvel, qadr[i], dadr[i], S, pos_states, rate_states, rate_joints, x[i])
+        if not pending[i]:
             continue
-        steps[i] += 1
-        why = settle(
-            mode, i, qpos, qvel, qacc, act_vel, qadr, dadr, ctrl_ids, servo_targets, S, pos_states, rate_states,
-            rate_joints, warned, culprits, slip_limit, tg, x, slip,
-        )  # fmt: skip
-        if why == RUNNING and not follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i):
-            why = NEEDS_COLD
-        code[i] = why
-        if why == NEEDS_COLD:
-            cold += 1
-            continue
-        conclude(
-            i, True, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u, steps, u_path, seg,
-            dist, at_end, y, progress, s_last, before, open_target, slip, x, previous, fresh, code, reward, obs, rows,
-            row_count, report, scratch,
-        )  # fmt: skip
-    if rows.shape[0] > 0 and row_count[0] + 2 > rows.shape[0]:
+        pending[i] = False
+        if flags[FINISH] == 1:
+            code[i] = RUNNING
+        if scored:
+            score(i, path, lower, upper, config, u, steps, dist, at_end, progress, s_last, before, open_target, x,
+                  code, reward)  # fmt: skip
+        observe(i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, s_last, x, y,
+                previous, fresh, obs, report, scratch)  # fmt: skip
+        report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, reward, code, slip, report)
+        if scored and code[i] != RUNNING:  # the row of the state the episode ended in, with no input
+            log_row(i, steps[i] * period, math.nan, x, dist, progress, slip, y, s_last, rows, row_count)
+    if flags[FINISH] == 0 and rows.shape[0] > 0 and row_count[0] + 2 > rows.shape[0]:
         cold += ROWS_FULL
     return cold

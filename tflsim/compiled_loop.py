@@ -335,8 +335,6 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
             jit + inspect.getsource(f)
             for f in (compiled_env.log_row, compiled_env.score, compiled_env.observe, compiled_env.report_row)
         ),
-        # Not inlined: a call of over 30 arguments is compiled as f(*args), which numba cannot inline.
-        "@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(compiled_env.conclude),
         *("@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(f) for f in (run, compiled_env.env_step)),
         unpack_source("env_step_packed", "env_step", compiled_env.ARGUMENTS),
     ]

@@ -198,6 +198,14 @@ class PathFollowingEnv(gym.Env):
         size += self.vehicle.n if include_state else 0
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
         self._observation_size = size
+        # The compiled step's row: the observation, the state twice, the output point (compiled_env.observe).
+        n = self.vehicle.n
+        self._row_parts = (
+            slice(0, size),
+            slice(size, size + n),
+            slice(size + n, size + 2 * n),
+            slice(size + 2 * n, None),
+        )
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / control_period))}
         self.episode = 0
         self._renderer = None
@@ -284,7 +292,7 @@ class PathFollowingEnv(gym.Env):
                 self._batch.use(self._plant_now())  # a new MjData each reset: repack
             self._batch.start(np.array([0]), self.rollout.x[None], projections=[self.rollout.projection])
             row = self._batch.obs[0].copy()
-            return row[: self._observation_size], self._info_compiled("", self._batch.report[0].tolist(), row)
+            return row[self._row_parts[0]], self._info_compiled("", self._batch.report[0].tolist(), row)
         return self._observation(), self._info("")
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
@@ -302,10 +310,18 @@ class PathFollowingEnv(gym.Env):
             report = batch.report[0].tolist()  # one conversion for every number read below
             if report[CODE] != loop.RUNNING:
                 self._end_compiled(int(report[CODE]), report)
-            terminated = self._ended and self._failed
+                terminated = self._failed
+                truncated = not terminated
+            else:
+                terminated = truncated = False
             row = batch.obs[0].copy()  # one copy: the observation and the info's arrays are views of it
-            info = self._info_compiled(self._reason, report, row)
-            return row[: self._observation_size], report[REWARD], terminated, self._ended and not terminated, info
+            return (
+                row[self._row_parts[0]],
+                report[REWARD],
+                terminated,
+                truncated,
+                self._info_compiled(self._reason, report, row),
+            )
         u = min(max(value, -self.vehicle.input_limit), self.vehicle.input_limit)
         before = self.rollout.progress
         reason = self.rollout.apply(u)
@@ -344,17 +360,17 @@ class PathFollowingEnv(gym.Env):
     def _info_compiled(self, reason: str, report: list[float], row: np.ndarray) -> dict[str, Any]:
         """:meth:`_info` from the compiled step's ``report`` (its row as a list) and the copy ``row``
         of its observation row (the state twice and the output point follow the observation)."""
-        size, n = self._observation_size, self.vehicle.n
+        _, state, true_state, output = self._row_parts
         return {
-            "state": row[size : size + n],
-            "true_state": row[size + n : size + 2 * n],
+            "state": row[state],
+            "true_state": row[true_state],
             "time": report[T],
             "s": report[ARC],
             "progress": report[PROGRESS],
             "cross_track_error": report[DIST],
             "measured_speed_factor": 1.0,
             "projection": projection_of(report, self.path),
-            "output": row[size + 2 * n :],
+            "output": row[output],
             "reason": reason,
         }
 
