@@ -6,6 +6,7 @@ import pytest
 
 import tflsim  # noqa: F401  (registers the ids)
 from models import PhysicsOptions
+from tflsim.env_batch import EnvBatch, ShardedStep
 from tflsim.vector_env import PathFollowingVectorEnv
 
 
@@ -93,7 +94,15 @@ def test_bad_input_is_refused():
         envs.reset(options={"speed": [1, 2]})
 
 
-def test_threads_give_the_same_batch():
+@pytest.fixture(params=["numba threads", "python threads"])
+def thread_kind(request, monkeypatch):
+    """Shards on numba's threads, or on Python's (where numba's layer is not thread-safe)."""
+    if request.param == "python threads":
+        monkeypatch.setattr(ShardedStep, "thread_safe", property(lambda self: False))
+    return request.param
+
+
+def test_threads_give_the_same_batch(thread_kind):
     one, two = make(7, path="circle:radius=100"), make(7, path="circle:radius=100", threads=2)
     a, _ = one.reset(seed=3)
     b, _ = two.reset(seed=3)
@@ -103,7 +112,27 @@ def test_threads_give_the_same_batch():
         a, ra, ta, _, _ = one.step(actions)
         b, rb, tb, _, _ = two.step(actions)
         assert np.array_equal(a, b) and np.array_equal(ra, rb) and np.array_equal(ta, tb)
+    assert (two.unwrapped._sharded is None) == (thread_kind == "python threads")
     two.close()
+
+
+def test_shards_hand_back_a_failed_warm_start_as_one_batch_does(thread_kind, monkeypatch):
+    handed_back = []
+    original = EnvBatch._hand_back
+    monkeypatch.setattr(EnvBatch, "_hand_back", lambda self, count: (handed_back.append(count), original(self, count)))
+    runs = []
+    for threads in (1, 2):
+        envs = make(4, path="indy", threads=threads)
+        envs.reset(seed=1, options={"s": np.array([0.0, 300.0, 600.0, 900.0]), "offset": np.zeros(4)})
+        for _ in range(3):
+            envs.step(np.zeros((4, 1)))
+        # Vehicle 3's (the last shard's) warm start cannot converge: it is handed back, projected cold.
+        envs.unwrapped._batches[-1][1].u_path[-1] = np.nan
+        runs.append([envs.step(np.full((4, 1), 0.01))[:3] for _ in range(5)])
+    assert handed_back == [1, 1]  # once with one batch, once with two
+    for (a, ra, ta), (b, rb, tb) in zip(*runs):
+        assert np.array_equal(a, b) and np.array_equal(ra, rb) and np.array_equal(ta, tb)
+    assert np.isfinite(runs[0][0][0]).all() and not runs[0][-1][2].any()  # it goes on from the cold foot
 
 
 def test_a_mujoco_warning_ends_only_its_sub_env_and_a_reset_starts_afresh():

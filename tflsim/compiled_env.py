@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 
+import numba
+
 from paths.compiled import distance_jet, eval2, interval_of
 from tflsim.compiled_loop import (
     BACK_PAST_START,
@@ -54,7 +56,7 @@ ROWS_FULL = 1 << 20
 SCRATCH = 32
 
 # Bound in each generated module (the vehicle's own functions and sizes); placeholders here.
-law = output = output_velocity = mj_step = None
+law = output = output_velocity = mj_step = env_step_packed = None
 R = JET = N = K = 0
 
 #: The parameters of env_step, for :func:`tflsim.packed.pack` (kind per parameter).
@@ -253,3 +255,13 @@ def env_step(
     if flags[FINISH] == 0 and rows.shape[0] > 0 and row_count[0] + 2 > rows.shape[0]:
         cold += ROWS_FULL
     return cold
+
+
+def env_step_shards(tables, handed_back):
+    """:func:`env_step` of several batches at once on numba's threads (with a thread-safe layer,
+    OpenMP or TBB): ``tables`` (S, L) their packed arguments (:func:`tflsim.packed.pack`, a row a
+    batch), their return values into ``handed_back`` (S,). The hand-off to threads that wait
+    spinning costs ~2 us, where a Python thread pool's measured 130-190 us a step here. (No
+    ``numba.set_num_threads`` here: compiled code that calls it cannot be cached.)"""
+    for s in numba.prange(tables.shape[0]):
+        handed_back[s] = env_step_packed(tables[s])

@@ -306,7 +306,8 @@ def _constants(module) -> list[str]:
 
 def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
     """The generated module for ``spec``: its law, twin and output as numba functions, then :func:`run`
-    and the environments' :func:`tflsim.compiled_env.env_step` (with its packed wrapper)."""
+    and the environments' :func:`tflsim.compiled_env.env_step` (with its packed wrapper, and
+    ``env_step_shards`` for several batches on threads)."""
     from tflsim import compiled_env  # it builds on this module's functions
 
     law_info, _ = abstract_law(spec, relative_degree)
@@ -337,6 +338,7 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
         ),
         *("@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(f) for f in (run, compiled_env.env_step)),
         unpack_source("env_step_packed", "env_step", compiled_env.ARGUMENTS),
+        "@numba.njit(nogil=True, cache=True, parallel=True)\n" + inspect.getsource(compiled_env.env_step_shards),
     ]
     return "\n".join(parts)
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from models import Vehicle
@@ -185,6 +186,38 @@ class EnvBatch:
         rows[: len(self.rows)] = self.rows
         self.rows = rows
         self.use(self.plant)
+
+
+class ShardedStep:
+    """:meth:`EnvBatch.step` of several batches of one task (a fleet model each) in one compiled
+    call, on numba's threads (:func:`tflsim.compiled_env.env_step_shards`: as many at once as
+    numba has threads).
+
+    numba's layer decides whether this is safe to call from several Python threads at once (see
+    :attr:`thread_safe`, known after the first call)."""
+
+    def __init__(self, batches: list[EnvBatch]) -> None:
+        self.batches = batches
+        self._handed_back = np.zeros(len(batches), dtype=np.int64)
+        self._sources: list[np.ndarray] = []
+        self._tables = np.zeros((0, 0), dtype=np.int64)
+        self._step = batches[0].task.module.env_step_shards
+
+    def step(self) -> None:
+        """One control period of every batch (as :meth:`EnvBatch.step` on each)."""
+        tables = [batch._table for batch in self.batches]
+        if len(tables) != len(self._sources) or any(a is not b for a, b in zip(tables, self._sources)):
+            self._tables, self._sources = np.stack(tables), tables  # a batch repacked (EnvBatch.use)
+        self._step(self._tables, self._handed_back)
+        for batch, handed_back in zip(self.batches, self._handed_back.tolist()):
+            if handed_back:
+                batch._hand_back(handed_back)
+
+    @property
+    def thread_safe(self) -> bool:
+        """numba's threading layer allows calls from several Python threads at once (OpenMP and TBB
+        do; its fallback, the workqueue, aborts the process on a concurrent call)."""
+        return numba.threading_layer() != "workqueue"
 
 
 def projection_of(report: list[float], path: Path) -> Projection:

@@ -33,7 +33,7 @@ from tflsim.compiled_env import TIME_LIMIT
 from tflsim.compiled_loop import generated
 from tflsim.compiled_run import fleet_plant
 from tflsim.env import DEFAULT_PATHS, curvature_table
-from tflsim.env_batch import EnvBatch, EnvTask
+from tflsim.env_batch import EnvBatch, EnvTask, ShardedStep
 from tflsim.simulation import InitialCondition
 
 
@@ -43,9 +43,10 @@ class PathFollowingVectorEnv(VectorEnv):
     Args: as :class:`tflsim.env.PathFollowingEnv` (``vehicle``, ``path``, ``vehicle_params``,
     ``control_period``, ``physics``, ``time_limit``, ``offset_range``, ``heading_range``,
     ``random_start``, the reward weights, ``lookahead``), plus ``num_envs`` and ``threads`` (fleet
-    models stepped in parallel: each step's hand-off between threads costs about 0.1 ms, so they
-    pay off from several hundred vehicles a thread); the physics is always the fleet's joint
-    servos (``physics.actuation`` is set to ``"joint"``).
+    models stepped in parallel, in one compiled call on numba's threads: a few us a step, so they
+    pay off from tens of vehicles a thread; where numba has no thread-safe layer (OpenMP or TBB),
+    on Python threads, ~0.13 ms a step); the physics is always the fleet's joint servos
+    (``physics.actuation`` is set to ``"joint"``).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012 (gymnasium's convention)
@@ -107,7 +108,8 @@ class PathFollowingVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.threads = threads
         self._batches: list[tuple[slice, EnvBatch]] | None = None
-        self._pool = ThreadPoolExecutor(threads - 1) if threads > 1 else None  # the caller steps a shard too
+        self._sharded: ShardedStep | None = None  # the shards stepped in one call on numba's threads
+        self._pool: ThreadPoolExecutor | None = None  # else on Python threads (see _advance)
 
     def _draw(self, which: np.ndarray, options: dict[str, Any]) -> np.ndarray:
         a = min(self.offset_range, self.path.tube_radius / 2)
@@ -146,7 +148,7 @@ class PathFollowingVectorEnv(VectorEnv):
         restarting = np.flatnonzero(self._gather("code") != loop.RUNNING)
         for rows, batch in self._batches:
             batch.u[:] = u[rows]
-        self._map(lambda shard: shard[1].step())
+        self._advance()
         if len(restarting):  # gymnasium's next-step autoreset: these start over instead
             self._start(self._draw(restarting, {}), restarting)
         code = self._gather("code")
@@ -170,6 +172,8 @@ class PathFollowingVectorEnv(VectorEnv):
                 )
                 for p in parts
             ]
+            if len(self._batches) > 1:
+                self._sharded = ShardedStep([batch for _, batch in self._batches])
         xdot = np.array([self.vehicle.xdot(xi, 0.0) for xi in x])
         for rows, batch in self._batches:
             mine = (which >= rows.start) & (which < rows.stop)
@@ -187,15 +191,22 @@ class PathFollowingVectorEnv(VectorEnv):
         arrays = [getattr(batch, name) for _, batch in self._batches]
         return arrays[0].copy() if len(arrays) == 1 else np.concatenate(arrays)
 
-    def _map(self, job) -> None:
-        """``job(shard)`` for every shard, on the threads (the compiled calls hold no GIL)."""
-        if self._pool is None:
-            for shard in self._batches:
-                job(shard)
+    def _advance(self) -> None:
+        """One control period of every shard: in one call on numba's threads, or (numba's layer not
+        thread-safe) on a pool of Python threads, whose hand-off costs ~0.13 ms a step."""
+        if self._sharded is not None:
+            self._sharded.step()
+            if not self._sharded.thread_safe:  # known after the first call: Python threads from now on
+                self._sharded = None
+                self._pool = ThreadPoolExecutor(len(self._batches) - 1)
             return
-        # The first shard on the calling thread: one hand-off less a step (tens of us at N = 1,000).
-        others = [self._pool.submit(job, shard) for shard in self._batches[1:]]
-        job(self._batches[0])
+        if self._pool is None:
+            for _, batch in self._batches:
+                batch.step()
+            return
+        # The first shard on the calling thread: one hand-off less a step.
+        others = [self._pool.submit(batch.step) for _, batch in self._batches[1:]]
+        self._batches[0][1].step()
         for future in others:
             future.result()
 
