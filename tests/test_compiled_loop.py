@@ -193,7 +193,7 @@ def test_the_generated_loop_is_cached_for_the_next_process(tmp_path):
     )
     generated = list((tmp_path / "loops").glob("tflsim_loop_unicycle_*.py"))
     assert len(generated) == 1
-    run_cache = f"{generated[0].stem}.run-"
+    run_cache = f"{generated[0].stem}.run_packed-"  # the entry point (run is linked into it)
     assert any("data saved" in line and run_cache in line for line in first.splitlines())
     assert any("data loaded" in line and run_cache in line for line in second.splitlines())
     assert not any("data saved" in line and run_cache in line for line in second.splitlines())

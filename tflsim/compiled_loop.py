@@ -9,7 +9,7 @@ actuations: ``SITE`` (one vehicle's own model: ``u`` to its input actuator) and
 ``JOINT`` (a :class:`models.fleet.Fleet` of N vehicles: the servo targets from the twin).
 
 The vehicle's law, twin and output are sympy expressions printed as numba functions into
-a generated module (:func:`closed_loop`) together with :func:`run`'s source; numba caches
+a generated module (:func:`generated`) together with :func:`run`'s source; numba caches
 its machine code beside that module, in the user's cache folder, so a later process loads
 it instead of compiling again (seconds). Rows use :class:`tflsim.result.RowLog`'s columns.
 """
@@ -27,7 +27,6 @@ import tempfile
 from pathlib import Path
 
 import numba
-import numpy as np
 
 from controllers.synthesis import abstract_law
 from models.codegen import scalar_source
@@ -157,11 +156,26 @@ def settle(
     return RUNNING if finite else NOT_FINITE
 
 
+#: The parameters of :func:`run`, for :func:`tflsim.packed.pack` (kind per parameter).
+RUN_ARGUMENTS = (
+    ("mode", "int"), ("m", "int"), ("d", "int"), ("qpos", "f8_1"), ("qvel", "f8_1"), ("qacc", "f8_1"),
+    ("ctrl", "f8_1"), ("act_vel", "f8_1"), ("warnings", "i4_1"), ("qadr", "i8_2"), ("dadr", "i8_2"),
+    ("ctrl_ids", "i8_2"), ("servo_targets", "f8_1"), ("P", "f8_2"), ("S", "f8_2"), ("pos_states", "i8_1"),
+    ("rate_states", "i8_1"), ("rate_joints", "i8_1"), ("path", "path"), ("params", "f8_1"), ("gains", "f8_1"),
+    ("limit", "float"), ("lower", "f8_1"), ("upper", "f8_1"), ("tolerance", "float"), ("timestep", "float"),
+    ("period", "float"), ("substeps", "int"), ("k0", "int"), ("k_stop", "int"), ("k_end", "int"), ("every", "int"),
+    ("slot0", "int"), ("lap_target", "float"), ("open_target", "f8_1"), ("slip_limit", "f8_1"), ("u_path", "f8_1"),
+    ("dist", "f8_1"), ("progress", "f8_1"), ("s_last", "f8_1"), ("seg", "i8_1"), ("at_end", "b1_1"), ("y", "f8_2"),
+    ("slip_now", "f8_1"), ("status", "i8_1"), ("stop_step", "i8_1"), ("tg", "f8_2"), ("metrics", "f8_2"),
+    ("rows", "f8_3"), ("x", "f8_2"), ("u", "f8_1"), ("work", "f8_1"),
+)  # fmt: skip
+
+
 def run(
     mode, m, d, qpos, qvel, qacc, ctrl, act_vel, warnings, qadr, dadr, ctrl_ids, servo_targets, P, S, pos_states,
     rate_states, rate_joints, path, params, gains, limit, lower, upper, tolerance, timestep, period, substeps,
     k0, k_stop, k_end, every, slot0, lap_target, open_target, slip_limit, u_path, dist, progress, s_last, seg,
-    at_end, y, slip_now, status, stop_step, tg, metrics, rows,
+    at_end, y, slip_now, status, stop_step, tg, metrics, rows, x, u, work,
 ):  # fmt: skip
     """Steps ``k0 .. k_stop - 1`` (the row of ``k_end`` is the last; no step after it) of every vehicle.
 
@@ -170,12 +184,15 @@ def run(
     point ``y``, last slip, status and the step it stopped at; ``metrics[i]`` accumulates (sum e^2,
     max |e|, rows, max slip, saturated rows). Row of step k: ``rows[ceil(k / every) - slot0, i]``, in
     :class:`tflsim.result.RowLog`'s columns and then the foot's unit tangent (2).
+    Work space: ``x`` (N, n), ``u`` (N,), ``work`` (at least 13 + R + n).
     Returns the next step to run (before ``k_stop`` when a vehicle needs the cold projection).
+
+    Called packed (``run_packed``, :mod:`tflsim.packed`): its arrays are then views numba does not
+    own, and views of them (``x[i]``, ``tg[i]``, ``rows[slot, i]``) cost no reference counting,
+    ~0.12 us a vehicle-step with arrays numba owns.
     """
     count, n = qadr.shape[0], P.shape[1]
-    x = np.empty((count, n))
-    jet, out, xd, uu = np.empty(10), np.empty(R + 2), np.empty(n), np.empty(1)
-    u = np.zeros(count)
+    jet, out, xd, uu = work[:10], work[10 : 12 + R], work[12 + R : 12 + R + n], work[12 + R + n : 13 + R + n]
     for k in range(k0, k_stop):
         slot = (k + every - 1) // every - slot0
         for i in range(count):
@@ -337,15 +354,11 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
             for f in (compiled_env.log_row, compiled_env.score, compiled_env.observe, compiled_env.report_row)
         ),
         *("@numba.njit(nogil=True, cache=True)\n" + inspect.getsource(f) for f in (run, compiled_env.env_step)),
+        unpack_source("run_packed", "run", RUN_ARGUMENTS),
         unpack_source("env_step_packed", "env_step", compiled_env.ARGUMENTS),
         "@numba.njit(nogil=True, cache=True, parallel=True)\n" + inspect.getsource(compiled_env.env_step_shards),
     ]
     return "\n".join(parts)
-
-
-def closed_loop(spec: VehicleSpec, relative_degree: int | None = None):
-    """:func:`run` for vehicles of ``spec`` (see :func:`generated`)."""
-    return generated(spec, relative_degree).run
 
 
 @functools.cache

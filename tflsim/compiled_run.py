@@ -23,6 +23,7 @@ from paths import Path
 from paths.compiled import path_data
 from paths.projection import cold_project
 from tflsim import compiled_loop as loop
+from tflsim.packed import as_kind, pack
 
 REASONS = {
     loop.FINISHED: "reached the end of the path",
@@ -58,6 +59,13 @@ class Plant:
     state_map: StateMap
     rate_joints: np.ndarray
     fleet: Fleet | None = None
+
+
+def warning_counters(data: mujoco.MjData) -> np.ndarray:
+    """MuJoCo's warning statistics of ``data`` as one int32 array (the (lastinfo, number) pairs), a
+    view: any non-zero entry is a warning (:func:`tflsim.compiled_loop.warning_state` reads and clears them)."""
+    pairs = np.ctypeslib.ctypes.c_int32 * (2 * len(data.warning.number))
+    return np.ctypeslib.as_array(pairs.from_address(data.warning.lastinfo.ctypes.data))
 
 
 def fleet_plant(vehicle: Vehicle, x0: np.ndarray, physics: PhysicsOptions, *, drawing: bool = False) -> Plant:
@@ -143,7 +151,7 @@ class CompiledRun:
         self.laps = laps
         self.lap_target = laps * path.length if path.closed and laps is not None else -1.0
         count = len(x0)
-        self.run = loop.closed_loop(vehicle.spec, relative_degree)
+        self.run = loop.generated(vehicle.spec, relative_degree).run_packed
         law_info = loop.abstract_law(vehicle.spec, relative_degree)[0]
         self.r = law_info.relative_degree
         self.width = 12 + vehicle.n + self.r  # RowLog's columns, then the foot's unit tangent
@@ -179,6 +187,12 @@ class CompiledRun:
         self.stop_step = np.full(count, -1, dtype=np.int64)
         self.targets = np.zeros(plant.qadr.shape)
         self.metrics = np.zeros((count, 5))  # sum e^2, max |e|, rows, max slip, saturated rows
+        self._work = {
+            "x": np.zeros((count, vehicle.n)),
+            "u": np.zeros(count),
+            "work": np.zeros(13 + self.r + vehicle.n),
+        }
+        self._warnings = warning_counters(plant.data)
 
     def slots(self) -> int:
         """Row slots of the whole run: ``ceil(k_end / every) + 1``."""
@@ -199,15 +213,26 @@ class CompiledRun:
 
     def _call(self, k0: int, k_stop: int, rows: np.ndarray, slot0: int) -> int:
         p, (P, S, pos_states, rate_states, rate_joints, path, params, gains, lo, hi) = self.plant, self._constants
-        return self.run(
-            p.mode, p.model._address, p.data._address, p.data.qpos, p.data.qvel, p.data.qacc, p.data.ctrl,
-            p.data.actuator_velocity, p.data.warning.number, p.qadr, p.dadr, p.ctrl_ids, p.servo_targets, P, S,
-            pos_states, rate_states, rate_joints, path, params, gains, self.vehicle.input_limit, lo, hi,
-            self.tolerance, p.model.opt.timestep, self.period, self.substeps, k0, k_stop, self.k_end, self.every,
-            slot0, self.lap_target, self.open_target, self.slip_limit, self.u_path, self.dist, self.progress,
-            self.s_last, self.seg, self.at_end, self.y, self.slip, self.status, self.stop_step, self.targets,
-            self.metrics, rows,
-        )  # fmt: skip
+        kinds = dict(loop.RUN_ARGUMENTS)
+        arrays = {
+            "qadr": p.qadr, "dadr": p.dadr, "ctrl_ids": p.ctrl_ids, "servo_targets": p.servo_targets, "P": P, "S": S,
+            "pos_states": pos_states, "rate_states": rate_states, "rate_joints": rate_joints, "params": params,
+            "gains": gains, "lower": lo, "upper": hi,
+        }  # fmt: skip
+        values = {name: as_kind(kinds[name], value) for name, value in arrays.items()}
+        values |= {
+            "mode": p.mode, "m": p.model._address, "d": p.data._address, "qpos": p.data.qpos, "qvel": p.data.qvel,
+            "qacc": p.data.qacc, "ctrl": p.data.ctrl, "act_vel": p.data.actuator_velocity, "warnings": self._warnings,
+            "path": path, "limit": self.vehicle.input_limit, "tolerance": self.tolerance,
+            "timestep": p.model.opt.timestep, "period": self.period, "substeps": self.substeps, "k0": k0,
+            "k_stop": k_stop, "k_end": self.k_end, "every": self.every, "slot0": slot0, "lap_target": self.lap_target,
+            "open_target": self.open_target, "slip_limit": self.slip_limit, "u_path": self.u_path, "dist": self.dist,
+            "progress": self.progress, "s_last": self.s_last, "seg": self.seg, "at_end": self.at_end, "y": self.y,
+            "slip_now": self.slip, "status": self.status, "stop_step": self.stop_step, "tg": self.targets,
+            "metrics": self.metrics, "rows": rows, **self._work,
+        }  # fmt: skip
+        table, _scalars = pack(loop.RUN_ARGUMENTS, values)  # the table addresses _scalars: keep it to the call
+        return self.run(table)
 
     def _cold(self, i: int) -> None:
         """The cold search for vehicle ``i`` (its warm start failed), then its progress, as Rollout does."""

@@ -21,7 +21,7 @@ from paths.projection import Projection, cold_project
 from tflsim import compiled_env
 from tflsim import compiled_loop as loop
 from tflsim.compiled_env import AT_END, DIST, FOOT_X, FOOT_Y, SEGMENT, U_PATH
-from tflsim.compiled_run import Plant
+from tflsim.compiled_run import Plant, warning_counters
 from tflsim.packed import as_kind, pack
 
 
@@ -98,12 +98,6 @@ class EnvBatch:
         """Step ``plant`` from now on (e.g. a new ``MjData`` at a reset): repacks the call."""
         self.plant = plant
         data = plant.data
-        # MuJoCo's warning statistics are (lastinfo, number) int32 pairs: any non-zero one is a warning.
-        warnings = np.ctypeslib.as_array(
-            (np.ctypeslib.ctypes.c_int32 * (2 * len(data.warning.number))).from_address(
-                data.warning.lastinfo.ctypes.data
-            )
-        )
         read_only = {
             "qadr": plant.qadr, "dadr": plant.dadr, "ctrl_ids": plant.ctrl_ids, "servo_targets": plant.servo_targets,
             **self._constants,
@@ -114,7 +108,7 @@ class EnvBatch:
         }
         arrays |= {
             "m": plant.model._address, "d": data._address, "qpos": data.qpos, "qvel": data.qvel,
-            "qacc": data.qacc, "ctrl": data.ctrl, "act_vel": data.actuator_velocity, "warnings": warnings,
+            "qacc": data.qacc, "ctrl": data.ctrl, "act_vel": data.actuator_velocity, "warnings": warning_counters(data),
         }  # fmt: skip
         arrays.update({name: getattr(self, name) for name, _ in compiled_env.ARGUMENTS if name not in arrays})
         self._keep = arrays  # the table holds addresses: keep what they point to
