@@ -1,5 +1,9 @@
 """The batched vector environment: gymnasium's vector API, the single env's numbers, autoreset."""
 
+import multiprocessing
+import os
+import warnings
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -98,7 +102,7 @@ def test_bad_input_is_refused():
 def thread_kind(request, monkeypatch):
     """Shards on numba's threads, or on Python's (where numba's layer is not thread-safe)."""
     if request.param == "python threads":
-        monkeypatch.setattr(ShardedStep, "thread_safe", property(lambda self: False))
+        monkeypatch.setattr(ShardedStep, "usable", staticmethod(lambda: False))
     return request.param
 
 
@@ -133,6 +137,30 @@ def test_shards_hand_back_a_failed_warm_start_as_one_batch_does(thread_kind, mon
     for (a, ra, ta), (b, rb, tb) in zip(*runs):
         assert np.array_equal(a, b) and np.array_equal(ra, rb) and np.array_equal(ta, tb)
     assert np.isfinite(runs[0][0][0]).all() and not runs[0][-1][2].any()  # it goes on from the cold foot
+
+
+def _step_in_child(envs, connection):
+    connection.send([envs.step(np.full((4, 1), 0.01))[0] for _ in range(5)])
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork()")
+def test_a_forked_child_steps_the_env_on_python_threads():
+    # GNU OpenMP terminates a forked child of a process that used it: the child must not use numba's threads.
+    envs = make(4, path="circle:radius=100", threads=2)
+    envs.reset(seed=2)
+    envs.step(np.zeros((4, 1)))
+    context = multiprocessing.get_context("fork")
+    mine, theirs = context.Pipe()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # fork() of a multi-threaded process (3.12+)
+        child = context.Process(target=_step_in_child, args=(envs, theirs))
+        child.start()
+    got = mine.recv() if mine.poll(120) else None
+    child.join(60)
+    assert child.exitcode == 0 and got is not None
+    expected = [envs.step(np.full((4, 1), 0.01))[0] for _ in range(5)]
+    assert all(np.array_equal(a, b) for a, b in zip(got, expected))
+    assert envs.unwrapped._sharded is not None  # the parent goes on with numba's threads
 
 
 def test_a_mujoco_warning_ends_only_its_sub_env_and_a_reset_starts_afresh():

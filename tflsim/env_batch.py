@@ -9,7 +9,9 @@ vector environment one batch per thread on fleet models.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import os
+import threading
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -185,10 +187,7 @@ class EnvBatch:
 class ShardedStep:
     """:meth:`EnvBatch.step` of several batches of one task (a fleet model each) in one compiled
     call, on numba's threads (:func:`tflsim.compiled_env.env_step_shards`: as many at once as
-    numba has threads).
-
-    numba's layer decides whether this is safe to call from several Python threads at once (see
-    :attr:`thread_safe`, known after the first call)."""
+    numba has threads). Step only where :meth:`usable` says so."""
 
     def __init__(self, batches: list[EnvBatch]) -> None:
         self.batches = batches
@@ -207,11 +206,40 @@ class ShardedStep:
             if handed_back:
                 batch._hand_back(handed_back)
 
-    @property
-    def thread_safe(self) -> bool:
-        """numba's threading layer allows calls from several Python threads at once (OpenMP and TBB
-        do; its fallback, the workqueue, aborts the process on a concurrent call)."""
-        return numba.threading_layer() != "workqueue"
+    @staticmethod
+    def usable() -> bool:
+        """numba's threads may step shards in this process: its threading layer is thread-safe
+        (OpenMP or TBB; its fallback, the workqueue, aborts the process on a concurrent call) and
+        this process is not a fork of one that started them (GNU OpenMP terminates such a child).
+        The first call in a process starts numba's threads, under a lock."""
+        pid = os.getpid()
+        if _numba_threads.pid != pid:
+            with _numba_threads.lock:
+                if _numba_threads.pid is None:
+                    _start_threads(np.zeros(2))  # numba picks its layer here, once
+                    _numba_threads.safe = numba.threading_layer() != "workqueue"
+                elif _numba_threads.pid != pid:  # a forked child of the process that started them
+                    _numba_threads.safe = False
+                _numba_threads.pid = pid
+        return _numba_threads.safe
+
+
+@dataclass
+class _NumbaThreads:
+    """The process that started numba's threads (inherited by a forked child) and whether they are usable."""
+
+    pid: int | None = None
+    safe: bool = False
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+
+_numba_threads = _NumbaThreads()
+
+
+@numba.njit(parallel=True, cache=True)
+def _start_threads(values: np.ndarray) -> None:
+    for i in numba.prange(values.shape[0]):
+        values[i] = i
 
 
 def projection_of(report: list[float], path: Path) -> Projection:

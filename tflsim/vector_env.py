@@ -192,18 +192,19 @@ class PathFollowingVectorEnv(VectorEnv):
         return arrays[0].copy() if len(arrays) == 1 else np.concatenate(arrays)
 
     def _advance(self) -> None:
-        """One control period of every shard: in one call on numba's threads, or (numba's layer not
-        thread-safe) on a pool of Python threads, whose hand-off costs ~0.13 ms a step."""
+        """One control period of every shard: in one call on numba's threads, or where they are not
+        usable (:meth:`ShardedStep.usable`) on a pool of Python threads, whose hand-off costs ~0.13 ms
+        a step."""
         if self._sharded is not None:
-            self._sharded.step()
-            if not self._sharded.thread_safe:  # known after the first call: Python threads from now on
-                self._sharded = None
-                self._pool = ThreadPoolExecutor(len(self._batches) - 1)
+            if ShardedStep.usable():  # checked each step: the env may be stepped in a forked child
+                self._sharded.step()
+                return
+            self._sharded = None
+        if len(self._batches) == 1:
+            self._batches[0][1].step()
             return
         if self._pool is None:
-            for _, batch in self._batches:
-                batch.step()
-            return
+            self._pool = ThreadPoolExecutor(len(self._batches) - 1)
         # The first shard on the calling thread: one hand-off less a step.
         others = [self._pool.submit(batch.step) for _, batch in self._batches[1:]]
         self._batches[0][1].step()
