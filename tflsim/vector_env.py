@@ -45,7 +45,8 @@ class PathFollowingVectorEnv(VectorEnv):
     ``random_start``, the reward weights, ``lookahead``), plus ``num_envs`` and ``threads`` (fleet
     models stepped in parallel, in one compiled call on numba's threads: a few us a step, so they
     pay off from tens of vehicles a thread; where numba has no thread-safe layer (OpenMP or TBB),
-    on Python threads, ~0.13 ms a step); the physics is always the fleet's joint servos
+    and in a forked child of a process that used them, on Python threads, ~0.13 ms a step); the
+    physics is always the fleet's joint servos
     (``physics.actuation`` is set to ``"joint"``).
     """
 
