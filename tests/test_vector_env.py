@@ -144,8 +144,9 @@ def _step_in_child(envs, connection):
 
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork()")
-def test_a_forked_child_steps_the_env_on_python_threads():
-    # GNU OpenMP terminates a forked child of a process that used it: the child must not use numba's threads.
+def test_a_forked_child_steps_the_env_on_python_threads(thread_kind):
+    # GNU OpenMP terminates a forked child of a process that used it: the child must not use
+    # numba's threads; and a thread pool the parent made has no threads in the child.
     envs = make(4, path="circle:radius=100", threads=2)
     envs.reset(seed=2)
     envs.step(np.zeros((4, 1)))
@@ -155,12 +156,14 @@ def test_a_forked_child_steps_the_env_on_python_threads():
         warnings.simplefilter("ignore", DeprecationWarning)  # fork() of a multi-threaded process (3.12+)
         child = context.Process(target=_step_in_child, args=(envs, theirs))
         child.start()
-    got = mine.recv() if mine.poll(120) else None
-    child.join(60)
+    got = mine.recv() if mine.poll(60) else None
+    child.join(30)
+    if child.exitcode is None:  # hung: do not leave it behind
+        child.kill()
     assert child.exitcode == 0 and got is not None
     expected = [envs.step(np.full((4, 1), 0.01))[0] for _ in range(5)]
     assert all(np.array_equal(a, b) for a, b in zip(got, expected))
-    assert envs.unwrapped._sharded is not None  # the parent goes on with numba's threads
+    assert (envs.unwrapped._sharded is not None) == (thread_kind == "numba threads")  # the parent's own way
 
 
 def test_a_mujoco_warning_ends_only_its_sub_env_and_a_reset_starts_afresh():

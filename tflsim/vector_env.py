@@ -14,6 +14,7 @@ finished sub-environments reset on the next step (gymnasium's next-step autorese
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
@@ -111,6 +112,7 @@ class PathFollowingVectorEnv(VectorEnv):
         self._batches: list[tuple[slice, EnvBatch]] | None = None
         self._sharded: ShardedStep | None = None  # the shards stepped in one call on numba's threads
         self._pool: ThreadPoolExecutor | None = None  # else on Python threads (see _advance)
+        self._pool_pid = 0  # the process whose threads the pool has
 
     def _draw(self, which: np.ndarray, options: dict[str, Any]) -> np.ndarray:
         a = min(self.offset_range, self.path.tube_radius / 2)
@@ -204,8 +206,8 @@ class PathFollowingVectorEnv(VectorEnv):
         if len(self._batches) == 1:
             self._batches[0][1].step()
             return
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(len(self._batches) - 1)
+        if self._pool is None or self._pool_pid != os.getpid():  # a forked child inherits no pool threads
+            self._pool, self._pool_pid = ThreadPoolExecutor(len(self._batches) - 1), os.getpid()
         # The first shard on the calling thread: one hand-off less a step.
         others = [self._pool.submit(batch.step) for _, batch in self._batches[1:]]
         self._batches[0][1].step()
