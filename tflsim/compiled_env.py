@@ -124,8 +124,8 @@ def observe(
     """Vehicle ``i``'s observation into ``obs[i]`` (:class:`tflsim.env.PathFollowingEnv`'s table):
     cross-track error, heading error, speed (the output point's motion over the last period, or its
     model velocity on a fresh start), the curvature at ``lookahead`` (L,) m ahead of the foot
-    (``s_last[i]``) from the table
-    ``(curve_s, curve_k)``, the transverse coordinates (non-finite ones as 0), the state; then
+    (``s_last[i]``) from the table ``(curve_s, curve_k)``, the transverse coordinates (non-finite
+    ones as 0), the state; then
     the state twice and the output point ``y[i]`` (a one-vehicle env's info, copied at once); and
     the foot point into ``report[i]`` (``scratch``: work space, no allocation per call)."""
     jet, velocity, point, out = scratch[:10], scratch[10:12], scratch[12:14], scratch[14 : 16 + R]

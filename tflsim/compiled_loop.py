@@ -363,8 +363,9 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
 
 @functools.cache
 def generated(spec: VehicleSpec, relative_degree: int | None = None):
-    """The generated module for ``spec`` (its :func:`run`, ``env_step`` and ``env_step``'s packed
-    wrapper), written once to the cache folder, content-addressed, and imported."""
+    """The generated module for ``spec`` (:func:`run` and ``env_step`` with their packed wrappers
+    ``run_packed`` and ``env_step_packed``, and ``env_step_shards``), written once to the cache
+    folder, content-addressed, and imported."""
     from tflsim import compiled_env, packed
 
     source = loop_source(spec, relative_degree)

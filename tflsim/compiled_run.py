@@ -7,7 +7,6 @@ Shared by :func:`tflsim.simulation.simulate` (one vehicle, either actuation) and
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 
@@ -158,11 +157,17 @@ class CompiledRun:
         gains = np.array(check_hurwitz(thesis_gains(self.r) if gains is None else gains, relative_degree=self.r))
         lower, upper = vehicle.state_bounds()
         sm = plant.state_map
-        # Copies of their own: a thread's reference counts on shared arrays would bounce between cores.
-        self._constants = copy.deepcopy(
-            (sm.joint_of_state, sm.state_of_joints, sm.position_states, sm.rate_states, plant.rate_joints,
-             path_data(path), np.array(list(vehicle.params.values()), dtype=float), gains, lower, upper)
-        )  # fmt: skip
+        kinds = dict(loop.RUN_ARGUMENTS)
+        read_only = {
+            "qadr": plant.qadr, "dadr": plant.dadr, "ctrl_ids": plant.ctrl_ids, "servo_targets": plant.servo_targets,
+            "P": sm.joint_of_state, "S": sm.state_of_joints, "pos_states": sm.position_states,
+            "rate_states": sm.rate_states, "rate_joints": plant.rate_joints,
+            "params": np.array(list(vehicle.params.values()), dtype=float), "gains": gains, "lower": lower,
+            "upper": upper,
+        }  # fmt: skip
+        # The packed call holds addresses only (run_packed): these arrays, in run's kinds, live here.
+        self._read_only = {name: as_kind(kinds[name], value) for name, value in read_only.items()}
+        self._path_data = path_data(path)
         self.tolerance = tolerance
         self.y = np.zeros((count, 2))
         self.u_path, self.dist, self.s_last = np.zeros(count), np.zeros(count), np.zeros(count)
@@ -212,18 +217,12 @@ class CompiledRun:
         self._call(self.k_end + 1, self.k_end + 1, np.zeros((1, len(self.status), self.width)), 0)
 
     def _call(self, k0: int, k_stop: int, rows: np.ndarray, slot0: int) -> int:
-        p, (P, S, pos_states, rate_states, rate_joints, path, params, gains, lo, hi) = self.plant, self._constants
-        kinds = dict(loop.RUN_ARGUMENTS)
-        arrays = {
-            "qadr": p.qadr, "dadr": p.dadr, "ctrl_ids": p.ctrl_ids, "servo_targets": p.servo_targets, "P": P, "S": S,
-            "pos_states": pos_states, "rate_states": rate_states, "rate_joints": rate_joints, "params": params,
-            "gains": gains, "lower": lo, "upper": hi,
-        }  # fmt: skip
-        values = {name: as_kind(kinds[name], value) for name, value in arrays.items()}
-        values |= {
+        p = self.plant
+        values = {
+            **self._read_only,
             "mode": p.mode, "m": p.model._address, "d": p.data._address, "qpos": p.data.qpos, "qvel": p.data.qvel,
             "qacc": p.data.qacc, "ctrl": p.data.ctrl, "act_vel": p.data.actuator_velocity, "warnings": self._warnings,
-            "path": path, "limit": self.vehicle.input_limit, "tolerance": self.tolerance,
+            "path": self._path_data, "limit": self.vehicle.input_limit, "tolerance": self.tolerance,
             "timestep": p.model.opt.timestep, "period": self.period, "substeps": self.substeps, "k0": k0,
             "k_stop": k_stop, "k_end": self.k_end, "every": self.every, "slot0": slot0, "lap_target": self.lap_target,
             "open_target": self.open_target, "slip_limit": self.slip_limit, "u_path": self.u_path, "dist": self.dist,

@@ -197,7 +197,6 @@ class PathFollowingEnv(gym.Env):
         size = 3 + len(self.lookahead) + (self._transverse.law.relative_degree if self._transverse else 0)
         size += self.vehicle.n if include_state else 0
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
-        self._observation_size = size
         # The compiled step's row: the observation, the state twice, the output point (compiled_env.observe).
         n = self.vehicle.n
         self._row_parts = (
