@@ -208,26 +208,36 @@ def s_at(p, u):
 
 
 @numba.njit(nogil=True, cache=True, inline="always")
-def distance_jet(p, u, seg, d, jet):
-    """:meth:`Path.jet` (signed distance) at a foot ``(u, seg)`` at distance ``d``: fills ``jet`` (10,)
-    and returns the curvature there (1/m)."""
-    dx, dy, ddx, ddy, dddx, dddy = eval3(p, u, seg)
+def second_order_jet(dx, dy, ddx, ddy, d, jet):
+    """The first six entries of :func:`distance_jet` (the partials to second order) at a foot whose
+    first and second derivatives are ``(dx, dy, ddx, ddy)``, at distance ``d``: fills ``jet[:6]`` and
+    returns (curvature (1/m), 1 - curvature d, its ratio q, the unit tangent tx, ty, |r'|^2, r' x r'')."""
     speed2 = dx * dx + dy * dy
     speed = math.sqrt(speed2)
     c2 = dx * ddy - dy * ddx
     kappa = c2 / (speed2 * speed)
-    # Products for the powers: numba's pow costs ten times a multiply (results agree to 1e-16).
-    dkappa = ((dx * dddy - dy * dddx) * speed2 - 3.0 * c2 * (dx * ddx + dy * ddy)) / (speed2 * speed2 * speed2)
     tx, ty = dx / speed, dy / speed
     nx, ny = -ty, tx
     c = 1.0 - kappa * d
     q = kappa / c
+    jet[0], jet[1], jet[2] = d, nx, ny
+    jet[3], jet[4], jet[5] = -q * tx * tx, -q * tx * ty, -q * ty * ty
+    return kappa, c, q, tx, ty, speed2, c2
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def distance_jet(p, u, seg, d, jet):
+    """:meth:`Path.jet` (signed distance) at a foot ``(u, seg)`` at distance ``d``: fills ``jet`` (10,)
+    and returns the curvature there (1/m)."""
+    dx, dy, ddx, ddy, dddx, dddy = eval3(p, u, seg)
+    kappa, c, q, tx, ty, speed2, c2 = second_order_jet(dx, dy, ddx, ddy, d, jet)
+    # Products for the powers: numba's pow costs ten times a multiply (results agree to 1e-16).
+    dkappa = ((dx * dddy - dy * dddx) * speed2 - 3.0 * c2 * (dx * ddx + dy * ddy)) / (speed2 * speed2 * speed2)
+    nx, ny = -ty, tx
     a = dkappa / (c * c * c)
     b = kappa * kappa / (c * c)
     gq0, gq1 = a * tx + b * nx, a * ty + b * ny
     w = q * kappa / c
-    jet[0], jet[1], jet[2] = d, nx, ny
-    jet[3], jet[4], jet[5] = -q * tx * tx, -q * tx * ty, -q * ty * ty
     # THIRD_INDEX = (0,0,0), (0,0,1), (0,1,1), (1,1,1) of paths.implicit
     jet[6] = -gq0 * tx * tx - w * (nx * tx + tx * nx) * tx
     jet[7] = -gq1 * tx * tx - w * (nx * tx + tx * nx) * ty

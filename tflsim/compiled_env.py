@@ -3,8 +3,8 @@ observation of N sub-environments in one call (:class:`tflsim.env_batch.EnvBatch
 
 Like :func:`tflsim.compiled_loop.run`, :func:`env_step` is a template:
 :func:`tflsim.compiled_loop.loop_source` copies them into each vehicle's generated module,
-where ``law``, ``xdot``, ``output``, ``output_velocity`` and ``mj_step`` are the vehicle's own,
-with a packed wrapper each (:mod:`tflsim.packed`) so that a call costs one argument.
+where ``law``, ``transverse`` (xi alone), ``xdot``, ``output``, ``output_velocity`` and ``mj_step``
+are the vehicle's own, with a packed wrapper each (:mod:`tflsim.packed`) so that a call costs one argument.
 
 They repeat :meth:`tflsim.env.PathFollowingEnv.step` on :class:`tflsim.rollout.Rollout` (tests
 compare them): the row logged before the step, the servo slip and MuJoCo's warnings, the warm
@@ -19,7 +19,7 @@ import math
 
 import numba
 
-from paths.compiled import distance_jet, eval2, interval_of
+from paths.compiled import distance_jet, eval2, interval_of, second_order_jet
 from tflsim.compiled_loop import (
     BACK_PAST_START,
     FINISHED,
@@ -52,12 +52,12 @@ MODE, SUBSTEPS, OBSERVE_XI, OBSERVE_STATE, FINISH = range(5)
 REPORT_WIDTH = SLIP + 1
 #: Added to env_step's count of cold projections when its row log is nearly full.
 ROWS_FULL = 1 << 20
-#: Length of ``scratch`` (float64), the compiled step's work space (at least n + 1 and 16 + r).
+#: Length of ``scratch`` (float64), the compiled step's work space (at least n + 1 and 12 + r).
 SCRATCH = 32
 
 # Bound in each generated module (the vehicle's own functions and sizes); placeholders here.
-law = output = output_velocity = mj_step = env_step_packed = None
-R = JET = N = K = 0
+transverse = output_velocity = mj_step = env_step_packed = None
+R = JET_XI = N = K = 0
 
 #: The parameters of env_step, for :func:`tflsim.packed.pack` (kind per parameter).
 ARGUMENTS = (
@@ -83,7 +83,8 @@ def log_row(i, t, u, x, dist, progress, slip, y, s_last, rows, row_count):
     row, n = rows[k], x.shape[1]
     row[0], row[1], row[2], row[3] = t, u, dist[i], progress[i]
     row[4], row[5], row[6], row[7] = 0.0, 0.0, slip[i], s_last[i]
-    row[8 : 8 + n] = x[i]
+    for j in range(n):  # by element: a slice copy allocates (the loops have no allocator)
+        row[8 + j] = x[i, j]
     row[8 + n], row[9 + n] = y[i, 0], y[i, 1]
     row_count[0] = k + 1
 
@@ -125,23 +126,28 @@ def observe(
     cross-track error, heading error, speed (the output point's motion over the last period, or its
     model velocity on a fresh start), the curvature at ``lookahead`` (L,) m ahead of the foot
     (``s_last[i]``) from the table ``(curve_s, curve_k)``, the transverse coordinates (non-finite
-    ones as 0), the state; then
-    the state twice and the output point ``y[i]`` (a one-vehicle env's info, copied at once); and
-    the foot point into ``report[i]`` (``scratch``: work space, no allocation per call)."""
-    jet, velocity, point, out = scratch[:10], scratch[10:12], scratch[12:14], scratch[14 : 16 + R]
-    output(x[i], params, point)
+    ones as 0), the state; then the state twice and the output point ``y[i]`` (at ``x[i]``; a
+    one-vehicle env's info, copied at once); and the foot point into ``report[i]`` (``scratch``:
+    work space, no allocation per call)."""
+    velocity, out, jet = scratch[:2], scratch[2 : 2 + R], scratch[2 + R : 12 + R]
     output_velocity(x[i], params, velocity)
-    px, py, dx, dy, _, _ = eval2(path, u_path[i], seg[i])
+    px, py, dx, dy, ddx, ddy = eval2(path, u_path[i], seg[i])
     report[i, FOOT_X], report[i, FOOT_Y] = px, py
-    norm = math.hypot(dx, dy)
-    tx, ty = dx / norm, dy / norm
+    observe_xi = flags[OBSERVE_XI] > 0
+    if observe_xi and JET_XI > 6:
+        distance_jet(path, u_path[i], seg[i], dist[i], jet)
+    else:  # the transverse coordinates need the distance's partials to second order: from this evaluation
+        second_order_jet(dx, dy, ddx, ddy, dist[i], jet)
+    tx, ty = jet[2], -jet[1]  # the unit tangent: the normal (jet[1], jet[2]) turned back
     obs[i, 0] = dist[i]
     obs[i, 1] = math.atan2(tx * velocity[1] - ty * velocity[0], tx * velocity[0] + ty * velocity[1])
+    # sqrt of the sum of squares: math.hypot's care against overflow costs ~13 ns a call.
     if fresh[i]:
-        obs[i, 2] = math.hypot(velocity[0], velocity[1])
+        obs[i, 2] = math.sqrt(velocity[0] * velocity[0] + velocity[1] * velocity[1])
     else:
-        obs[i, 2] = math.hypot(point[0] - previous[i, 0], point[1] - previous[i, 1]) / period
-    previous[i, 0], previous[i, 1] = point[0], point[1]
+        ex, ey = y[i, 0] - previous[i, 0], y[i, 1] - previous[i, 1]
+        obs[i, 2] = math.sqrt(ex * ex + ey * ey) / period
+    previous[i, 0], previous[i, 1] = y[i, 0], y[i, 1]
     fresh[i] = False
     for a in range(len(lookahead)):
         ahead = s_last[i] + lookahead[a]
@@ -153,9 +159,8 @@ def observe(
         slope = (curve_k[j + 1] - curve_k[j]) / (curve_s[j + 1] - curve_s[j])
         obs[i, 3 + a] = slope * (ahead - curve_s[j]) + curve_k[j]
     k = 3 + len(lookahead)
-    if flags[OBSERVE_XI] > 0:
-        distance_jet(path, u_path[i], seg[i], dist[i], jet)
-        law(x[i], params, jet[:JET], out)
+    if observe_xi:
+        transverse(x[i], params, jet[:JET_XI], out)
         for j in range(R):
             obs[i, k + j] = out[j] if math.isfinite(out[j]) else 0.0
         k += R
