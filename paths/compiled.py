@@ -37,6 +37,7 @@ class PathData(NamedTuple):
       coefficients: (segments, degree + 1, 2) power-basis pieces, highest first (polynomials).
       table_u, table_s: (k + 1,) the arc-length table's parameters and arc lengths (m).
       cheb: (k, m) Chebyshev series of s on each table interval.
+      segment_table: (segments + 1,) the table interval each segment starts in (a start for the search).
       closed: 1 for a loop. period: of ``u``. length: m. tube_radius: m.
     """
 
@@ -47,6 +48,7 @@ class PathData(NamedTuple):
     table_u: np.ndarray
     table_s: np.ndarray
     cheb: np.ndarray
+    segment_table: np.ndarray
     closed: int
     period: float
     length: float
@@ -80,6 +82,7 @@ def path_data(path: Path) -> PathData:
         np.ascontiguousarray(path._table_u),
         np.ascontiguousarray(path._table_s),
         np.ascontiguousarray(path._cheb),
+        np.searchsorted(path._table_u, path.breaks).astype(np.int64),
         int(path.closed),
         float(path.period),
         float(path.length),
@@ -194,10 +197,18 @@ def interval_of(table, value):
 
 
 @numba.njit(nogil=True, cache=True, inline="always")
-def s_at(p, u):
-    """:meth:`Path.s_at`: arc length (m) at ``u``, in [0, length) on a closed path."""
-    table = p.table_u  # not near-uniform in u: a binary search (interval_of would walk far)
-    j = min(max(np.searchsorted(table, u, side="right") - 1, 0), len(table) - 2)
+def s_at(p, u, seg):
+    """:meth:`Path.s_at`: arc length (m) at ``u`` in segment ``seg``, in [0, length) on a closed path."""
+    table = p.table_u
+    # The table's interval from the segment's first, walked to (searchsorted(side="right") - 1,
+    # clamped): a segment holds a few intervals, where a binary search over the whole table had
+    # cost ~60 ns a call.
+    last = len(table) - 2
+    j = min(max(p.segment_table[seg], 0), last)
+    while j < last and table[j + 1] <= u:
+        j += 1
+    while j > 0 and table[j] > u:
+        j -= 1
     z = 2.0 * (u - table[j]) / (table[j + 1] - table[j]) - 1.0
     c = p.cheb  # indexed in place, as in eval2
     b1 = b2 = 0.0

@@ -157,10 +157,27 @@ def test_compiled_geometry_is_the_python_geometry(name):
         assert u == pytest.approx(expected.u, abs=1e-12 * path.period) and d == pytest.approx(
             expected.distance, abs=1e-12
         )
-        assert s_at(data, u) == pytest.approx(path.s_at(expected.u, expected.segment), abs=1e-9)
+        assert s_at(data, u, seg) == pytest.approx(path.s_at(expected.u, expected.segment), abs=1e-9)
         jet = np.zeros(10)
         distance_jet(data, u, seg, d, jet)
         np.testing.assert_allclose(jet, path.jet(y, projection=expected)[0], rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("name", ["indy", "circle", "sine", "ontario"])
+def test_compiled_arc_length_finds_the_binary_searchs_interval_from_any_segment(name):
+    # s_at walks from the given segment's first table interval: whatever the segment (right, a
+    # neighbour, far off), it must land where the Python binary search does, exactly.
+    path = get_path(name)
+    data = path_data(path)
+    rng = np.random.default_rng(3)
+    table = path._table_u
+    values = np.concatenate([table, path.breaks, rng.uniform(path.breaks[0], path.breaks[-1], 200)])
+    last = len(path.breaks) - 2
+    for u in values:
+        u = float(min(u, path.breaks[-1]))
+        right = int(path._segment_of(np.array(u)))
+        for seg in {right, max(right - 1, 0), min(right + 1, last), 0, last, int(rng.integers(0, last + 1))}:
+            assert s_at(data, u, seg) == path.s_at(u), (u, seg)
 
 
 def test_a_path_without_compiled_geometry_is_refused_with_the_fix():

@@ -96,7 +96,7 @@ def follow(path, params, x, y, u_path, seg, dist, at_end, progress, s_last, i):
     if not (converged and not end_new and abs(d_new) < path.tube_radius):
         return False
     u_path[i], seg[i], dist[i], at_end[i] = u_new, seg_new, d_new, end_new
-    s = s_at(path, u_new)
+    s = s_at(path, u_new, seg_new)
     progress[i] += travelled(s - s_last[i], path.length, path.closed)
     s_last[i] = s
     return True

@@ -58,12 +58,26 @@ class EnvTask:
         """Length of one observation."""
         return 3 + len(self.lookahead) + self.observe_xi + (self.vehicle.n if self.observe_state else 0)
 
+    @property
+    def row_width(self) -> int:
+        """Length of a row of :attr:`EnvBatch.obs`: the observation, the state twice, the output point."""
+        return self.observation_size + 2 * self.vehicle.n + 2
+
+
+#: The batch's arrays a caller may give (:class:`EnvBatch`'s ``shared``): what a vector env reads
+#: and writes each step, so that its batches' rows are one array's and need no gathering.
+SHAREABLE = ("u", "code", "reward", "obs")
+
 
 class EnvBatch:
     """``N`` sub-environments of ``task`` on ``plant`` (its model holds N vehicles), all finished
-    until :meth:`start`; ``rows``: capacity of the row log (one vehicle only; 0: no log)."""
+    until :meth:`start`; ``rows``: capacity of the row log (one vehicle only; 0: no log);
+    ``shared``: arrays of :data:`SHAREABLE` to use as the batch's own (C-contiguous, of the
+    batch's shape and dtype; e.g. row blocks of a vector env's arrays)."""
 
-    def __init__(self, task: EnvTask, plant: Plant, *, rows: int = 0) -> None:
+    def __init__(
+        self, task: EnvTask, plant: Plant, *, rows: int = 0, shared: dict[str, np.ndarray] | None = None
+    ) -> None:
         count, n, vehicle = plant.qadr.shape[0], task.vehicle.n, task.vehicle
         if rows and count != 1:
             raise ValueError("a row log is kept for a batch of one vehicle only")
@@ -77,10 +91,18 @@ class EnvBatch:
         self.tg, self.x = np.zeros(plant.qadr.shape), np.zeros((count, n))
         self.code = np.full(count, loop.FINISHED, dtype=np.int64)
         self.reward, self.pending = np.zeros(count), np.zeros(count, dtype=np.bool_)
-        # Each row: the observation, then the state twice and the output point (see compiled_env.observe).
-        self.obs = np.zeros((count, task.observation_size + 2 * n + 2))
+        self.obs = np.zeros((count, task.row_width))  # see compiled_env.observe
         self.rows, self.row_count = np.full((rows, 10 + n), np.nan), np.zeros(1, dtype=np.int64)
         self.report, self.scratch = np.zeros((count, compiled_env.REPORT_WIDTH)), np.zeros(compiled_env.SCRATCH)
+        for name, array in (shared or {}).items():
+            own = getattr(self, name) if name in SHAREABLE else None
+            if own is None or array.shape != own.shape or array.dtype != own.dtype or not array.flags.c_contiguous:
+                raise ValueError(
+                    f"shared array {name!r} must be one of {SHAREABLE}, C-contiguous, "
+                    f"{own.dtype if own is not None else ''} of shape {own.shape if own is not None else ''}"
+                )
+            array[...] = own  # the batch's starting values (every sub-environment finished)
+            setattr(self, name, array)
         lower, upper = vehicle.state_bounds()
         sm = plant.state_map
         self._constants = {

@@ -20,7 +20,7 @@ from numba.extending import intrinsic
 
 #: Array kinds: ``"<dtype>_<ndim>"``.
 DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "b1": np.bool_}
-_PATH_ARRAYS = ("f8_1", "f8_1", "f8_3", "f8_1", "f8_1", "f8_2")  # params .. cheb, in PathData's order
+_PATH_ARRAYS = ("f8_1", "f8_1", "f8_3", "f8_1", "f8_1", "f8_2", "i8_1")  # params .. segment_table, in PathData's order
 
 
 @intrinsic
@@ -114,7 +114,7 @@ def pack(arguments: tuple[tuple[str, str], ...], values: dict) -> tuple[np.ndarr
             scalars.append(float(value))
         elif kind == "path":
             table.append(int(value.kind))
-            for array_kind, array in zip(_PATH_ARRAYS, value[1:7]):
+            for array_kind, array in zip(_PATH_ARRAYS, value[1 : 1 + len(_PATH_ARRAYS)]):
                 _put_array(name, array_kind, array, table)
             table.append(int(value.closed))
             scalars += [value.period, value.length, value.tube_radius]

@@ -110,6 +110,7 @@ class PathFollowingVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.threads = threads
         self._batches: list[tuple[slice, EnvBatch]] | None = None
+        self._shared: dict[str, np.ndarray] = {}  # the batches' SHAREABLE arrays, (N, ...): row blocks each
         self._sharded: ShardedStep | None = None  # the shards stepped in one call on numba's threads
         self._pool: ThreadPoolExecutor | None = None  # else on Python threads (see _advance)
         self._pool_pid = 0  # the process whose threads the pool has
@@ -145,19 +146,21 @@ class PathFollowingVectorEnv(VectorEnv):
         return self._observations(), {}
 
     def step(self, actions: np.ndarray):
+        if self._batches is None:
+            raise RuntimeError("call reset() before step()")
         u = np.asarray(actions, dtype=float).reshape(self.num_envs)
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             raise ValueError("actions must be finite numbers")
-        restarting = np.flatnonzero(self._gather("code") != loop.RUNNING)
-        for rows, batch in self._batches:
-            batch.u[:] = u[rows]
+        shared = self._shared
+        restarting = np.flatnonzero(shared["code"] != loop.RUNNING)
+        shared["u"][:] = u
         self._advance()
         if len(restarting):  # gymnasium's next-step autoreset: these start over instead
             self._start(self._draw(restarting, {}), restarting)
-        code = self._gather("code")
-        terminated = (code != loop.RUNNING) & (code != loop.FINISHED) & (code != TIME_LIMIT)
+        code = shared["code"]
         truncated = (code == loop.FINISHED) | (code == TIME_LIMIT)
-        return self._observations(), self._gather("reward"), terminated, truncated, {}
+        terminated = (code != loop.RUNNING) & ~truncated
+        return self._observations(), shared["reward"].copy(), terminated, truncated, {}
 
     def _start(self, x: np.ndarray, which: np.ndarray) -> None:
         """Put vehicles ``which`` at states ``x`` (k, n), moving as the twin does, projected afresh.
@@ -168,13 +171,16 @@ class PathFollowingVectorEnv(VectorEnv):
         if self._batches is None:  # the fleet models, built at the first reset, one per thread
             count = self.num_envs
             parts = [p for p in np.array_split(np.arange(count), min(self.threads, count)) if len(p)]
-            self._batches = [
-                (
-                    slice(int(p[0]), int(p[-1]) + 1),
-                    EnvBatch(self._task, fleet_plant(self.vehicle, np.repeat(x[:1], len(p), axis=0), self._physics)),
-                )
-                for p in parts
-            ]
+            self._shared = {
+                "u": np.zeros(count), "code": np.zeros(count, dtype=np.int64), "reward": np.zeros(count),
+                "obs": np.zeros((count, self._task.row_width)),
+            }  # fmt: skip
+            self._batches = []
+            for p in parts:
+                rows = slice(int(p[0]), int(p[-1]) + 1)
+                plant = fleet_plant(self.vehicle, np.repeat(x[:1], len(p), axis=0), self._physics)
+                shared = {name: array[rows] for name, array in self._shared.items()}
+                self._batches.append((rows, EnvBatch(self._task, plant, shared=shared)))
             if len(self._batches) > 1:
                 self._sharded = ShardedStep([batch for _, batch in self._batches])
         xdot = np.array([self.vehicle.xdot(xi, 0.0) for xi in x])
@@ -186,13 +192,7 @@ class PathFollowingVectorEnv(VectorEnv):
                 batch.start(local, x[mine])
 
     def _observations(self) -> np.ndarray:
-        parts = [batch.observations() for _, batch in self._batches]
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
-
-    def _gather(self, name: str) -> np.ndarray:
-        """The batches' array ``name`` over all sub-environments, (N, ...)."""
-        arrays = [getattr(batch, name) for _, batch in self._batches]
-        return arrays[0].copy() if len(arrays) == 1 else np.concatenate(arrays)
+        return self._shared["obs"][:, : self._task.observation_size].copy()
 
     def _advance(self) -> None:
         """One control period of every shard: in one call on numba's threads, or where they are not
