@@ -325,7 +325,7 @@ class Path:
 
     # -- projection and the implicit functions --------------------------------------
 
-    def project(self, y: np.ndarray, *, hint: Projection | None = None) -> Projection:
+    def project(self, y: np.ndarray, *, hint: Projection | None = None, near_s: float | None = None) -> Projection:
         """Closest point of the path to ``y`` (2,), m.
 
         Args:
@@ -333,7 +333,12 @@ class Path:
           hint: the previous projection of a nearby point (a vehicle's last step):
             Newton from there costs O(1). Without it (or if Newton does not converge
             inside the tube), a KD-tree search finds every nearby branch and the best wins.
+          near_s: without a hint, the arc length (m) ``y`` was placed beside (a start):
+            Newton from the foot there, as from a hint (the search costs ~0.15 ms).
         """
+        if hint is None and near_s is not None:
+            u, seg = self.u_of_s(np.array(float(near_s)))
+            return _projection.project_from(self, float(y[0]), float(y[1]), float(u), int(seg))
         return _projection.project(self, float(y[0]), float(y[1]), hint)
 
     def project_many(

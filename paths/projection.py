@@ -177,9 +177,16 @@ def newton(path: Path, y1: float, y2: float, u: float, seg: int) -> tuple[Projec
 def project(path: Path, y1: float, y2: float, hint: Projection | None) -> Projection:
     """Warm start from ``hint`` if it converges inside the tube; otherwise the cold search."""
     if hint is not None and hint.path is path:
-        p, converged = newton(path, y1, y2, hint.u, hint.segment)
-        if converged and not p.at_end and abs(p.distance) < path.tube_radius:
-            return p
+        return project_from(path, y1, y2, hint.u, hint.segment)
+    return cold_project(path, y1, y2)
+
+
+def project_from(path: Path, y1: float, y2: float, u: float, seg: int) -> Projection:
+    """Newton from the parameter ``u`` in segment ``seg`` (a nearby foot) if it converges inside the
+    tube and off the ends; otherwise the cold search."""
+    p, converged = newton(path, y1, y2, u, seg)
+    if converged and not p.at_end and abs(p.distance) < path.tube_radius:
+        return p
     return cold_project(path, y1, y2)
 
 

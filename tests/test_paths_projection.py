@@ -68,6 +68,23 @@ def test_warm_start_from_any_hint_equals_cold_start(data):
     assert abs(warm.distance - cold.distance) < 1e-9
 
 
+@pytest.mark.parametrize("name", ["indy", "ontario", "sine", "circle"])
+def test_projection_from_the_arc_length_of_a_start_equals_the_search(name):
+    # A start placed beside arc length s within the tube: Newton from the foot at s (a vehicle's
+    # reset) finds the search's closest point; at an open path's end it is the search's own answer.
+    path = get_path(name)
+    rng = np.random.default_rng(5)
+    arcs = np.concatenate([[0.0, path.length], rng.uniform(0.0, path.length, 60)])
+    for s in arcs:
+        frame = path.frenet(np.array(s))
+        offset = rng.uniform(-0.9, 0.9) * path.tube_radius
+        y = path.position(np.array(s)) + offset * np.asarray(frame["N"])
+        placed, searched = path.project(y, near_s=float(s)), path.project(y)
+        assert placed.segment == searched.segment and placed.at_end == searched.at_end, s
+        assert placed.u == pytest.approx(searched.u, abs=1e-9 * path.period)
+        assert placed.distance == pytest.approx(searched.distance, abs=1e-9)
+
+
 def test_hint_from_another_path_is_ignored():
     circle, track = Circle(10.0), get_path("indy-fine")
     hint = track.project(track.position(np.array(100.0)))

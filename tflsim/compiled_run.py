@@ -8,6 +8,7 @@ Shared by :func:`tflsim.simulation.simulate` (one vehicle, either actuation) and
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -122,6 +123,8 @@ class CompiledRun:
       period: control period, s; ``substeps`` physics steps each. k_end: the last row's step.
       every: a row every this many steps. max_slip_ratio: slip above this fraction of the speed diverges.
       laps: on a closed path, the laps that complete the run (``None``: it runs to ``k_end``).
+      near_s: (N,) per vehicle the arc length (m) it was placed beside, or ``None``: where its first
+        projection starts from (:meth:`paths.Path.project`; none given: the cold search).
 
     Raises:
       ValueError: a start outside the path's tube.
@@ -144,6 +147,7 @@ class CompiledRun:
         every: int = 1,
         max_slip_ratio: float = 0.1,
         laps: float | None = None,
+        near_s: Sequence[float | None] | None = None,
     ) -> None:
         self.vehicle, self.path, self.plant = vehicle, path, plant
         self.k_end, self.every, self.period, self.substeps = k_end, every, period, substeps
@@ -174,7 +178,7 @@ class CompiledRun:
         self.seg, self.at_end = np.zeros(count, dtype=np.int64), np.zeros(count, dtype=np.bool_)
         for i, x in enumerate(x0):
             self.y[i] = vehicle.output(x)
-            p = path.project(self.y[i])
+            p = path.project(self.y[i], near_s=None if near_s is None else near_s[i])
             if abs(p.distance) >= path.tube_radius:
                 which = "the initial output point" if count == 1 else f"start {i}'s output point"
                 raise ValueError(

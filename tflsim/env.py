@@ -277,7 +277,7 @@ class PathFollowingEnv(gym.Env):
         initial = InitialCondition(**{**drawn, **options}, state=None if state is None else tuple(state))
         self.initial = initial
         self.rollout.seed = int(self.np_random.integers(2**63 - 1))
-        self.rollout.reset(initial.resolve(self.vehicle, self.path))
+        self.rollout.reset(initial.resolve(self.vehicle, self.path), near_s=initial.near_s)
         if self._transverse is not None:
             self._transverse.reset()
         self.episode += 1

@@ -77,6 +77,7 @@ def simulate_fleet(
             k_end=end_step(duration, period),
             every=record_every,
             max_slip_ratio=max_slip_ratio,
+            near_s=[initials[i].near_s for i in p],
         )
         for p in parts
     ]

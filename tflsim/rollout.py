@@ -203,8 +203,9 @@ class Rollout:
         """Simulation time, s."""
         return self.step_count * self.period
 
-    def reset(self, x0: np.ndarray) -> Projection:
-        """Start at ``x0`` (n,); returns the output point's projection.
+    def reset(self, x0: np.ndarray, *, near_s: float | None = None) -> Projection:
+        """Start at ``x0`` (n,); returns the output point's projection (``near_s``: the arc length, m,
+        the vehicle was placed beside, a start for the projection: see :meth:`paths.Path.project`).
 
         Raises:
           ValueError: the output point is outside the path's tube.
@@ -213,7 +214,7 @@ class Rollout:
         self.memory: dict[str, float] = {}
         self.plant.reset(x0)
         y = self.vehicle.output(self.plant.x)
-        self.projection = self.path.project(y)
+        self.projection = self.path.project(y, near_s=near_s)
         if abs(self.projection.distance) >= self.path.tube_radius:
             raise ValueError(
                 f"the initial output point is {abs(self.projection.distance):.3g} m from path {self.path.name!r}, "

@@ -45,6 +45,12 @@ class InitialCondition:
     state: tuple[float, ...] | None = None
 
     @property
+    def near_s(self) -> float | None:
+        """The arc length (m) the start is placed beside, where its projection starts from (see
+        :meth:`paths.Path.project`); ``None`` for an explicit state."""
+        return self.s if self.state is None else None
+
+    @property
     def on_path(self) -> bool:
         """Whether this starts on Gamma* (no offsets, no explicit state)."""
         return self.state is None and self.offset == 0.0 and self.heading_offset == 0.0
@@ -140,7 +146,7 @@ def simulate(
         vehicle, path, controller, backend=options.backend, scenario=options.scenario
     ):
         x0 = initial.resolve(vehicle, path)
-        start = path.project(vehicle.output(x0))
+        start = path.project(vehicle.output(x0), near_s=initial.near_s)
         duration = options.duration
         if duration is None:
             speed = math.hypot(*vehicle.fgh(x0)[0][:2])
@@ -161,6 +167,7 @@ def simulate(
                 laps=options.laps if options.duration is None else None,
                 target=options.laps * path.length if path.closed else path.length - start.s,
                 started_on_path=initial.on_path,
+                near_s=initial.near_s,
                 max_slip_ratio=options.max_slip_ratio,
                 on_progress=on_progress,
                 on_chunk=on_chunk,
@@ -177,7 +184,7 @@ def simulate(
         seed=options.seed,
         max_slip_ratio=options.max_slip_ratio,
     )
-    rollout.reset(initial.resolve(vehicle, path))
+    rollout.reset(initial.resolve(vehicle, path), near_s=initial.near_s)
     if options.duration is not None:
         duration = options.duration
     else:

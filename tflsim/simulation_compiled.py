@@ -54,6 +54,7 @@ def simulate_compiled(
     laps: float | None,
     target: float,
     started_on_path: bool,
+    near_s: float | None = None,
     max_slip_ratio: float,
     on_progress: Callable[[float], None] | None,
     on_chunk: Callable[[Result], None] | None = None,
@@ -64,6 +65,7 @@ def simulate_compiled(
     Args:
       k_end: the step of the last row (the duration's). laps: laps that complete a closed path (None: none).
       target: progress that completes the run, m (for the progress callback).
+      near_s: the arc length the start was placed beside (:class:`~tflsim.simulation.InitialCondition`).
       on_chunk, keep_rows: as :func:`tflsim.simulation.simulate`'s.
     """
     from tflsim.compiled_run import CompiledRun, fleet_plant, site_plant  # imports numba
@@ -86,6 +88,7 @@ def simulate_compiled(
         k_end=k_end,
         max_slip_ratio=max_slip_ratio,
         laps=laps,
+        near_s=[near_s],
     )
     run.compile()
     stream = None

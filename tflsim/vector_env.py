@@ -115,9 +115,10 @@ class PathFollowingVectorEnv(VectorEnv):
         self._pool: ThreadPoolExecutor | None = None  # else on Python threads (see _advance)
         self._pool_pid = 0  # the process whose threads the pool has
 
-    def _draw(self, which: np.ndarray, options: dict[str, Any]) -> np.ndarray:
+    def _draw(self, which: np.ndarray, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        """Starts for sub-environments ``which`` (k,): their states (k, n) and arc lengths (k,) m."""
         a = min(self.offset_range, self.path.tube_radius / 2)
-        states = []
+        states, arcs = [], []
         for i in which:
             drawn = {
                 "offset": float(self.np_random.uniform(-a, a)),
@@ -129,8 +130,10 @@ class PathFollowingVectorEnv(VectorEnv):
             given = {
                 key: float(np.asarray(options[key])[i]) for key in ("s", "offset", "heading_offset") if key in options
             }
-            states.append(InitialCondition(**{**drawn, **given}).resolve(self.vehicle, self.path))
-        return np.array(states)
+            start = InitialCondition(**{**drawn, **given})
+            states.append(start.resolve(self.vehicle, self.path))
+            arcs.append(start.s)
+        return np.array(states), np.array(arcs)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset every sub-environment; ``options`` may give ``s``, ``offset``, ``heading_offset`` as (N,)."""
@@ -142,7 +145,7 @@ class PathFollowingVectorEnv(VectorEnv):
         which = np.arange(self.num_envs)
         for _, batch in self._batches or ():  # the same seed, the same episodes: MuJoCo's data afresh too
             mujoco.mj_resetData(batch.plant.model, batch.plant.data)
-        self._start(self._draw(which, options), which)
+        self._start(*self._draw(which, options), which)
         return self._observations(), {}
 
     def step(self, actions: np.ndarray):
@@ -156,14 +159,16 @@ class PathFollowingVectorEnv(VectorEnv):
         shared["u"][:] = u
         self._advance()
         if len(restarting):  # gymnasium's next-step autoreset: these start over instead
-            self._start(self._draw(restarting, {}), restarting)
+            self._start(*self._draw(restarting, {}), restarting)
         code = shared["code"]
         truncated = (code == loop.FINISHED) | (code == TIME_LIMIT)
         terminated = (code != loop.RUNNING) & ~truncated
         return self._observations(), shared["reward"].copy(), terminated, truncated, {}
 
-    def _start(self, x: np.ndarray, which: np.ndarray) -> None:
-        """Put vehicles ``which`` at states ``x`` (k, n), moving as the twin does, projected afresh.
+    def _start(self, x: np.ndarray, s: np.ndarray, which: np.ndarray) -> None:
+        """Put vehicles ``which`` at states ``x`` (k, n), moving as the twin does, projected afresh by
+        Newton from the foot at the arc lengths ``s`` (k,) they were placed at (the cold search, ~0.15 ms
+        a vehicle here, where it fails).
 
         Raises:
           ValueError: a start outside the path's tube.
@@ -184,12 +189,13 @@ class PathFollowingVectorEnv(VectorEnv):
             if len(self._batches) > 1:
                 self._sharded = ShardedStep([batch for _, batch in self._batches])
         xdot = np.array([self.vehicle.xdot(xi, 0.0) for xi in x])
+        projections = [self.path.project(self.vehicle.output(xi), near_s=float(si)) for xi, si in zip(x, s)]
         for rows, batch in self._batches:
             mine = (which >= rows.start) & (which < rows.stop)
             if mine.any():
                 local = which[mine] - rows.start
                 batch.plant.fleet.set_states(batch.plant.data, x[mine], xdot[mine], local)
-                batch.start(local, x[mine])
+                batch.start(local, x[mine], projections=[p for p, m in zip(projections, mine) if m])
 
     def _observations(self) -> np.ndarray:
         return self._shared["obs"][:, : self._task.observation_size].copy()
