@@ -33,7 +33,7 @@ from common import machine
 import tflsim  # noqa: F401  (registers the envs)
 from controllers import make_controller
 from models import PhysicsOptions, VehiclePhysics, get_vehicle
-from models.fleet import Fleet
+from models.fleet import Fleet, shards
 from paths import get_path, spline_through
 from tflsim.fleet import simulate_fleet
 from tflsim.mujoco_c import mj_step_external
@@ -103,20 +103,21 @@ def one_vehicle() -> list[str]:
 
 
 def _raw_fleet_rate(car, count: int, steps: int, threads: int) -> float:
-    """Vehicle-steps/s of the fleet models alone (servo targets held), in ``threads`` shards: the
-    best of three runs (this machine's load changes within seconds)."""
-    shards = []
-    for part in np.array_split(np.arange(count), threads):
+    """Vehicle-steps/s of the fleet models alone (servo targets held), in the fleet's shards
+    (:func:`models.fleet.shards`) on ``threads`` threads: the best of three runs (this machine's
+    load changes within seconds)."""
+    models = []
+    for part in shards(count, threads=threads, model_size=256):
         fleet = Fleet.build(car, len(part), options=PhysicsOptions(actuation="joint"))
         data = mujoco.MjData(fleet.model)
         data.ctrl[fleet.servo[:, 0]] = car.v
         _raw_steps(fleet.model._address, data._address, 2)
-        shards.append((fleet.model, data))
+        models.append((fleet.model, data))
     best = 0.0
     with ThreadPoolExecutor(threads) as pool:
         for _ in range(3):
             start = time.perf_counter()
-            list(pool.map(lambda md: _raw_steps(md[0]._address, md[1]._address, steps), shards))
+            list(pool.map(lambda md: _raw_steps(md[0]._address, md[1]._address, steps), models))
             best = max(best, count * steps / (time.perf_counter() - start))
     return best
 

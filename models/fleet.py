@@ -17,6 +17,7 @@ vehicle's bodies, inertias and joint limits (and, with ``drawing=True``, its geo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -176,6 +177,25 @@ class Fleet:
         data.ctrl[self.servo[which]] = xdot @ P.T
         data.qacc[self.dof_adr[which]] = 0.0
         data.qacc_warmstart[self.dof_adr[which]] = 0.0
+
+
+def shards(count: int, *, threads: int, model_size: int) -> list[np.ndarray]:
+    """The vehicles ``0 .. count - 1`` split into fleet models of at most about ``model_size``
+    vehicles, as many as a multiple of ``threads`` (each thread steps the same number), at least
+    ``threads`` (but one vehicle each at most): a list of index arrays, in order.
+
+    Why not one model a thread: MuJoCo's step costs ~15 % more a vehicle at 1,000 vehicles a model
+    than at 250, ~30 % more at 5,000 (its arrays outgrow the core's cache), while a model's own
+    cost a step, ~1 us, is shared by its vehicles.
+
+    Raises:
+      ValueError: a count, ``threads`` or ``model_size`` below 1.
+    """
+    for name, value in (("count", count), ("threads", threads), ("model_size", model_size)):
+        if not (isinstance(value, int | np.integer) and value >= 1):
+            raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
+    models = threads * max(1, math.ceil(count / (threads * model_size)))
+    return [part for part in np.array_split(np.arange(count), min(models, count)) if len(part)]
 
 
 def _single(vehicle: Vehicle, options: PhysicsOptions) -> mujoco.MjModel:

@@ -13,6 +13,7 @@ import pytest
 
 from controllers.tfl import TFLController
 from models import PhysicsOptions, get_vehicle
+from models.fleet import shards
 from paths import get_path
 from paths.compiled import distance_jet, newton, path_data, s_at
 from paths.projection import newton as python_newton
@@ -120,11 +121,27 @@ def test_fleet_is_the_same_on_any_number_of_threads_and_rows_can_be_thinned():
     two = simulate_fleet(unicycle, circle, starts, duration=2.0, threads=3)
     thin = simulate_fleet(unicycle, circle, starts, duration=2.0, record_every=7)
     assert np.array_equal(one.states, two.states) and np.array_equal(one.e_rms_m, two.e_rms_m)
+    for threads in (1, 2):  # small fleet models: 4 of 2 vehicles on one thread or two
+        small = simulate_fleet(unicycle, circle, starts, duration=2.0, threads=threads, model_size=2)
+        assert np.array_equal(one.states, small.states) and np.array_equal(one.e_rms_m, small.e_rms_m)
     assert np.array_equal(thin.errors, one.errors[::7][: len(thin.errors)]) or np.array_equal(
         thin.errors[:-1], one.errors[::7][: len(thin.errors) - 1]
     )
     np.testing.assert_array_equal(thin.e_rms_m, one.e_rms_m)  # metrics see every step
     assert thin.times[-1] == one.times[-1] == pytest.approx(2.0)
+
+
+def test_fleet_models_split_the_vehicles_evenly_over_the_threads():
+    assert [len(p) for p in shards(10, threads=2, model_size=256)] == [5, 5]
+    assert [len(p) for p in shards(1000, threads=2, model_size=256)] == [250] * 4
+    assert [len(p) for p in shards(1001, threads=2, model_size=256)] == [251, 250, 250, 250]
+    assert len(shards(10_000, threads=2, model_size=256)) == 40  # a multiple of the threads
+    assert [len(p) for p in shards(1, threads=4, model_size=256)] == [1]
+    parts = shards(777, threads=3, model_size=100)
+    assert len(parts) % 3 == 0 and np.array_equal(np.concatenate(parts), np.arange(777))
+    for bad in ({"threads": 0, "model_size": 1}, {"threads": 1, "model_size": 0}, {"threads": 1.5, "model_size": 4}):
+        with pytest.raises(ValueError, match=r"threads|model_size"):
+            shards(10, **bad)
 
 
 def test_fleet_refuses_bad_input_by_name():

@@ -1,8 +1,9 @@
 """Many vehicles of one kind on one path under TFL, fast: a :class:`models.fleet.Fleet` stepped by
 the compiled loop of :mod:`tflsim.compiled_loop`, split across threads.
 
-Each thread owns a shard (its own fleet model and ``MjData``) and runs the loop in compiled
-code without the GIL, so shards step in parallel. Per vehicle the rows are those of
+The vehicles are split into shards of a few hundred (:func:`models.fleet.shards`), each its own
+fleet model and ``MjData``; each thread runs whole shards, one after another, in compiled code
+without the GIL, so shards step in parallel. Per vehicle the rows are those of
 :func:`tflsim.simulation.simulate` with ``PhysicsOptions(actuation="joint")`` (tested to
 1e-9 m); a vehicle that stops (fails, or reaches an open path's end) comes to rest and its
 later rows repeat its last one, while the others go on.
@@ -17,6 +18,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from models import PhysicsOptions, Vehicle
+from models.fleet import shards
 from paths import Path
 from tflsim.compiled_run import CompiledRun, fleet_plant
 from tflsim.result import BatchResult
@@ -40,6 +42,7 @@ def simulate_fleet(
     max_slip_ratio: float = 0.1,
     record_every: int = 1,
     threads: int = 1,
+    model_size: int = 256,
 ) -> BatchResult:
     """Run TFL (distance implicit function) on ``len(initials)`` copies of ``vehicle`` for ``duration`` s.
 
@@ -50,6 +53,8 @@ def simulate_fleet(
       max_slip_ratio: a servo velocity error above this fraction of the speed is divergence.
       record_every: keep a row every this many control steps (the metrics use every step).
       threads: shards stepped in parallel (at most the number of vehicles).
+      model_size: about this many vehicles a fleet model (:func:`models.fleet.shards`); a thread
+        steps its models one after another.
 
     Raises:
       ValueError: a start outside the path's tube, or bad options.
@@ -62,7 +67,7 @@ def simulate_fleet(
             raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
     period = control_period or physics.timestep
     x0 = np.array([ic.resolve(vehicle, path) for ic in initials], dtype=float)
-    parts = [p for p in np.array_split(np.arange(len(x0)), min(threads, len(x0))) if len(p)]
+    parts = shards(len(x0), threads=threads, model_size=model_size)
     runs = [
         CompiledRun(
             vehicle,
@@ -98,10 +103,11 @@ def simulate_fleet(
             k = run.advance(k, rows, 0)
 
     start = time.perf_counter()
-    if len(runs) == 1:
-        finish((runs[0], tables[0]))
+    if threads == 1 or len(runs) == 1:
+        for job in zip(runs, tables):
+            finish(job)
     else:
-        with ThreadPoolExecutor(len(runs)) as pool:
+        with ThreadPoolExecutor(min(threads, len(runs))) as pool:
             list(pool.map(finish, zip(runs, tables)))
     wall = time.perf_counter() - start
     return _result(runs, np.concatenate(tables, axis=1), vehicle.n, wall)
