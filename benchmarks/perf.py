@@ -187,39 +187,54 @@ def env_step() -> list[str]:
             f"{best['pendulum'] / best[name]:.2f}x as fast (goal 3x) |"
         )
     ours = best["compiled step (the default), 0.5 ms: 1 physics step"]
-    for count in (1000, 10_000):
-        envs = gym.make_vec(
-            "tflsim/Car-v0",
-            num_envs=count,
-            vectorization_mode="vector_entry_point",
-            path="indy",
-            control_period=5e-4,
-            threads=2,
-        )
-        envs.reset(seed=0)
-        actions = np.zeros((count, 1))
-        envs.step(actions)  # compiles (or loads) outside the timing
-        steps = max(20, 200_000 // count)
-        rate = 0.0
-        for _ in range(3):  # best of three
-            start = time.perf_counter()
-            for _ in range(steps):
-                envs.step(actions)
-            rate = max(rate, steps * count / (time.perf_counter() - start))
-        envs.close()
-        car, track = get_vehicle("car"), get_path("indy")
+    car, track = get_vehicle("car"), get_path("indy")
+    # The third case ends every episode after 500 steps (a time limit of 0.25 s): from the
+    # 500th step on, about count / 500 sub-environments restart a step, in Python.
+    for count, time_limit in ((1000, None), (10_000, None), (1000, 0.25)):
+        rate, steps, restarts = _vector_env_rate(count, time_limit)
         starts = [InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)]
         fleet = max(
             simulate_fleet(car, track, starts, duration=steps * 5e-4, threads=2, record_every=100).vehicle_steps_per_s
             for _ in range(3)
         )
+        episodes = ""
+        if time_limit is not None:
+            episodes = f", episodes of {round(time_limit / 5e-4)} steps ({restarts:.1f} restarts a step)"
         rows.append(
-            f"| batched vector env, {count} cars (a fleet, 2 threads), one physics step each | "
+            f"| batched vector env, {count} cars (a fleet, 2 threads), one physics step each{episodes} | "
             f"{rate / 1e6:.3f} M vehicle-steps/s ({rate * ours / 1e6:.0f}x one env's rate) | "
             f"the fleet (TFL), same cars: {fleet / 1e6:.3f} M/s | {rate / fleet:.2f} of the fleet's rate "
             "(goal: the many-vehicle rate) |"
         )
     return rows
+
+
+def _vector_env_rate(count: int, time_limit: float | None) -> tuple[float, int, float]:
+    """(vehicle-steps/s, steps timed, restarts a step) of the vector env of ``count`` cars on two
+    threads at zero input, best of three; with a ``time_limit``, timed after the first episodes end."""
+    envs = gym.make_vec(
+        "tflsim/Car-v0",
+        num_envs=count,
+        vectorization_mode="vector_entry_point",
+        path="indy",
+        control_period=5e-4,
+        threads=2,
+        time_limit=time_limit,
+    )
+    envs.reset(seed=0)
+    actions = np.zeros((count, 1))
+    for _ in range(1 if time_limit is None else round(time_limit / 5e-4) + 1):
+        envs.step(actions)  # compiles (or loads) outside the timing; the first episodes end
+    steps = max(20, 200_000 // count)
+    rate, ends = 0.0, 0
+    for _ in range(3):  # best of three
+        start = time.perf_counter()
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = envs.step(actions)
+            ends += int(np.count_nonzero(terminated | truncated))
+        rate = max(rate, steps * count / (time.perf_counter() - start))
+    envs.close()
+    return rate, steps, ends / (3 * steps)
 
 
 def path_length() -> list[str]:
