@@ -120,6 +120,20 @@ def test_threads_give_the_same_batch(thread_kind):
     two.close()
 
 
+def test_a_diverged_vehicles_last_observation_sees_its_motion():
+    # A vehicle that diverges in a step is not projected again: its speed must still come from
+    # the output point of its new state (a stale point gave 0).
+    envs = make(3, path="circle:radius=100")
+    envs.reset(seed=4)
+    for _ in range(3):
+        envs.step(np.zeros((3, 1)))
+    ((_, batch),) = envs.unwrapped._batches
+    batch.slip_limit[1] = 0.0  # any slip now ends its episode as diverged
+    obs, _, terminated, _, _ = envs.step(np.zeros((3, 1)))
+    assert terminated.tolist() == [False, True, False]
+    assert obs[1, 2] == pytest.approx(obs[0, 2], rel=1e-3)  # ~50 m/s, like its neighbours
+
+
 def test_shards_hand_back_a_failed_warm_start_as_one_batch_does(thread_kind, monkeypatch):
     handed_back = []
     original = EnvBatch._hand_back

@@ -52,11 +52,11 @@ MODE, SUBSTEPS, OBSERVE_XI, OBSERVE_STATE, FINISH = range(5)
 REPORT_WIDTH = SLIP + 1
 #: Added to env_step's count of cold projections when its row log is nearly full.
 ROWS_FULL = 1 << 20
-#: Length of ``scratch`` (float64), the compiled step's work space (at least n + 1 and 12 + r).
+#: Length of ``scratch`` (float64), the compiled step's work space (at least n + 1 and 14 + r).
 SCRATCH = 32
 
 # Bound in each generated module (the vehicle's own functions and sizes); placeholders here.
-transverse = output_velocity = mj_step = env_step_packed = None
+transverse = output = output_velocity = mj_step = env_step_packed = None
 R = JET_XI = N = K = 0
 
 #: The parameters of env_step, for :func:`tflsim.packed.pack` (kind per parameter).
@@ -126,10 +126,12 @@ def observe(
     cross-track error, heading error, speed (the output point's motion over the last period, or its
     model velocity on a fresh start), the curvature at ``lookahead`` (L,) m ahead of the foot
     (``s_last[i]``) from the table ``(curve_s, curve_k)``, the transverse coordinates (non-finite
-    ones as 0), the state; then the state twice and the output point ``y[i]`` (at ``x[i]``; a
-    one-vehicle env's info, copied at once); and the foot point into ``report[i]`` (``scratch``:
+    ones as 0), the state; then the state twice and the output point ``y[i]`` (a one-vehicle
+    env's info, copied at once); and the foot point into ``report[i]`` (``scratch``:
     work space, no allocation per call)."""
-    velocity, out, jet = scratch[:2], scratch[2 : 2 + R], scratch[2 + R : 12 + R]
+    velocity, out, jet, point = scratch[:2], scratch[2 : 2 + R], scratch[2 + R : 12 + R], scratch[12 + R : 14 + R]
+    # The point at x[i]: y[i] is the projection's, not refreshed when the vehicle diverged this step.
+    output(x[i], params, point)
     output_velocity(x[i], params, velocity)
     px, py, dx, dy, ddx, ddy = eval2(path, u_path[i], seg[i])
     report[i, FOOT_X], report[i, FOOT_Y] = px, py
@@ -145,9 +147,9 @@ def observe(
     if fresh[i]:
         obs[i, 2] = math.sqrt(velocity[0] * velocity[0] + velocity[1] * velocity[1])
     else:
-        ex, ey = y[i, 0] - previous[i, 0], y[i, 1] - previous[i, 1]
+        ex, ey = point[0] - previous[i, 0], point[1] - previous[i, 1]
         obs[i, 2] = math.sqrt(ex * ex + ey * ey) / period
-    previous[i, 0], previous[i, 1] = y[i, 0], y[i, 1]
+    previous[i, 0], previous[i, 1] = point[0], point[1]
     fresh[i] = False
     for a in range(len(lookahead)):
         ahead = s_last[i] + lookahead[a]
