@@ -262,9 +262,11 @@ class Path:
         return self._derivs(u, seg, 0)[..., 0, :]
 
     def frenet(self, s: np.ndarray) -> dict[str, np.ndarray]:
-        """Tangent ``T``, left normal ``N``, ``kappa``, ``dkappa``, ``d2kappa`` at arc lengths ``s``."""
+        """Tangent ``T``, left normal ``N``, ``kappa``, ``dkappa``, ``d2kappa`` at arc lengths ``s``,
+        and the ``point`` there (..., 2), m (:meth:`position`'s, without a second look-up)."""
         u, seg = self.u_of_s(s)
-        return frenet(self._derivs(u, seg, 4))
+        derivs = self._derivs(u, seg, 4)
+        return {**frenet(derivs), "point": derivs[..., 0, :]}
 
     def curvature(self, s: np.ndarray) -> np.ndarray:
         """Signed curvature (1/m, positive turning left) at arc lengths ``s``."""

@@ -63,7 +63,7 @@ class InitialCondition:
             return np.array(self.state, dtype=float)
         f = path.frenet(np.array(self.s))
         heading = math.atan2(f["T"][1], f["T"][0])
-        x = vehicle.state_on_path(path.position(np.array(self.s)), heading, float(f["kappa"]))
+        x = vehicle.state_on_path(f["point"], heading, float(f["kappa"]))
         x[:2] += self.offset * np.asarray(f["N"])  # shift the whole vehicle sideways
         if self.heading_offset:
             y = vehicle.output(x)
