@@ -184,10 +184,6 @@ class EnvBatch:
             self.pending[i] = True
         self._finish(score=True)
 
-    def observations(self) -> np.ndarray:
-        """The observations, (N, size) (a copy)."""
-        return self.obs[:, : self.task.observation_size].copy()
-
     def row_table(self) -> np.ndarray:
         """The rows logged, (k, 10 + n)."""
         return self.rows[: self.row_count[0]]

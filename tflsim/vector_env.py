@@ -47,8 +47,7 @@ class PathFollowingVectorEnv(VectorEnv):
     models stepped in parallel, in one compiled call on numba's threads: a few us a step, so they
     pay off from tens of vehicles a thread; where numba has no thread-safe layer (OpenMP or TBB),
     and in a forked child of a process that used them, on Python threads, ~0.13 ms a step); the
-    physics is always the fleet's joint servos
-    (``physics.actuation`` is set to ``"joint"``).
+    physics is always the fleet's joint servos (``physics.actuation`` is set to ``"joint"``).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012 (gymnasium's convention)
