@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from models.physics import PhysicsOptions, build_mjspec
+from models.physics import PhysicsOptions, build_mjspec, skip_idle_stages
 from models.spec import Vehicle
 from models.state_map import StateMap
 
@@ -139,7 +139,7 @@ class Fleet:
     @classmethod
     def build(cls, vehicle: Vehicle, count: int, *, options: PhysicsOptions, drawing: bool = False) -> Fleet:
         """Compile ``count`` copies of ``vehicle`` (see :func:`fleet_spec`)."""
-        model = fleet_spec(vehicle, count, options=options, drawing=drawing).compile()
+        model = skip_idle_stages(fleet_spec(vehicle, count, options=options, drawing=drawing).compile())
         joints = list(vehicle.spec.joint_positions)
         names = [[(j if count == 1 else f"v{i}/{j}") for j in joints] for i in range(count)]
         return cls(

@@ -77,6 +77,30 @@ def build_mjspec(vehicle: Vehicle, *, options: PhysicsOptions = PhysicsOptions()
     return mjspec
 
 
+#: Per passive stage of MuJoCo's step, the model fields that must all be zero for it to add nothing.
+_PASSIVE_STAGES = {
+    mujoco.mjtDisableBit.mjDSBL_SPRING: ("jnt_stiffness", "jnt_stiffnesspoly", "tendon_stiffness",
+                                         "tendon_stiffnesspoly", "flex_stiffness", "flex_edgestiffness"),
+    mujoco.mjtDisableBit.mjDSBL_DAMPER: ("dof_damping", "dof_dampingpoly", "tendon_damping", "tendon_dampingpoly",
+                                         "actuator_damping", "actuator_dampingpoly", "flex_damping",
+                                         "flex_edgedamping"),
+}  # fmt: skip
+
+
+def skip_idle_stages(model: mujoco.MjModel) -> mujoco.MjModel:
+    """Turn off the passive stages of ``model`` that would add only zeros (springs where nothing
+    is stiff, dampers where nothing is damped); returns ``model``.
+
+    MuJoCo runs them whether or not anything has stiffness or damping. The vehicles have
+    neither: skipping the stages leaves every number the same, bit for bit (tested), and makes
+    ``mj_step`` ~10 % cheaper for them.
+    """
+    for flag, fields in _PASSIVE_STAGES.items():
+        if not any(np.any(getattr(model, name, ())) for name in fields):
+            model.opt.disableflags |= int(flag)
+    return model
+
+
 def _effective_masses(model: mujoco.MjModel) -> np.ndarray:
     """``1 / (J M^-1 J^T)`` per actuator at ``qpos0``, shape (nu,)."""
     data = mujoco.MjData(model)
@@ -134,7 +158,7 @@ class VehiclePhysics:
     @classmethod
     def build(cls, vehicle: Vehicle, *, options: PhysicsOptions = PhysicsOptions()) -> VehiclePhysics:
         """Compile ``vehicle`` with ``options``."""
-        model = build_mjspec(vehicle, options=options).compile()
+        model = skip_idle_stages(build_mjspec(vehicle, options=options).compile())
         servos = vehicle.spec.servos
         return cls(
             vehicle=vehicle,

@@ -9,6 +9,8 @@ from mujoco import rollout
 
 from models import VEHICLES, PhysicsOptions, VehiclePhysics, build_mjspec, get_vehicle
 from models.conformance import mujoco_rollout
+from models.fleet import Fleet
+from models.physics import skip_idle_stages
 
 ALL = list(VEHICLES)
 
@@ -125,6 +127,39 @@ def test_rollout_threads_do_not_change_results():
     one, _ = rollout.rollout(physics.model, data[:1], initial, control)
     two, _ = rollout.rollout(physics.model, data, initial, control)
     assert np.array_equal(one, two)
+
+
+@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("actuation", ["site", "joint"])
+def test_skipping_idle_passive_stages_changes_no_number(name, actuation):
+    """The models skip the spring and damper stages (nothing is stiff or damped), and step bit for
+    bit as with them, on any inputs."""
+    vehicle = get_vehicle(name)
+    if actuation == "site":
+        model = VehiclePhysics.build(vehicle).model
+    else:
+        model = Fleet.build(vehicle, 3, options=PhysicsOptions(actuation="joint")).model
+    skipped = mujoco.mjtDisableBit.mjDSBL_SPRING | mujoco.mjtDisableBit.mjDSBL_DAMPER
+    assert model.opt.disableflags & skipped == skipped
+    finals = []
+    for flags in (model.opt.disableflags, model.opt.disableflags & ~skipped):
+        model.opt.disableflags = flags
+        data = mujoco.MjData(model)
+        data.qvel[:] = np.random.default_rng(0).normal(size=model.nv)
+        for k in range(1000):
+            data.ctrl[:] = np.sin(0.01 * k + np.arange(model.nu))
+            mujoco.mj_step(model, data)
+        finals.append(np.r_[data.qpos, data.qvel, data.qacc, data.actuator_force, data.sensordata])
+    assert np.array_equal(finals[0], finals[1])
+
+
+def test_a_damped_or_stiff_model_keeps_its_passive_stages():
+    model = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><joint name="a" damping="1"/><geom size="1"/></body>'
+        '<body><joint name="b" stiffness="2"/><geom size="1"/></body></worldbody></mujoco>'
+    )
+    flags = skip_idle_stages(model).opt.disableflags
+    assert not flags & (mujoco.mjtDisableBit.mjDSBL_SPRING | mujoco.mjtDisableBit.mjDSBL_DAMPER)
 
 
 def test_invalid_physics_options():
