@@ -7,7 +7,10 @@ import dataclasses
 import os
 import subprocess
 import sys
+import threading
+import time
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -18,6 +21,7 @@ from paths import get_path
 from paths.compiled import distance_jet, newton, path_data, s_at
 from paths.projection import newton as python_newton
 from tflsim.fleet import simulate_fleet
+from tflsim.mujoco_c import timers_off
 from tflsim.result import Result
 from tflsim.simulation import InitialCondition, SimulationOptions, simulate
 
@@ -129,6 +133,46 @@ def test_fleet_is_the_same_on_any_number_of_threads_and_rows_can_be_thinned():
     )
     np.testing.assert_array_equal(thin.e_rms_m, one.e_rms_m)  # metrics see every step
     assert thin.times[-1] == one.times[-1] == pytest.approx(2.0)
+
+
+def _step_timer(model, data) -> float:
+    """MuJoCo's accumulated step time of ``data`` after one more step."""
+    mujoco.mj_step(model, data)
+    return float(data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration)
+
+
+def test_timers_are_off_inside_and_back_after_nested_and_concurrent_holders():
+    model = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><freejoint/><geom size="1"/></body></worldbody></mujoco>'
+    )
+    data = mujoco.MjData(model)
+    assert _step_timer(model, data) > 0.0  # the mujoco package's default timer
+    calls = []
+    mujoco.set_mjcb_time(lambda: calls.append(1) or float(len(calls)))  # a timer of the caller's
+    try:
+        ticked = _step_timer(model, data)
+        inside = threading.Event()
+
+        def hold_a_while():
+            with timers_off():
+                inside.set()
+                time.sleep(0.2)
+
+        other = threading.Thread(target=hold_a_while)
+        other.start()
+        inside.wait()
+        with timers_off(), timers_off():
+            before = len(calls)
+            assert _step_timer(model, data) == ticked and len(calls) == before
+        assert _step_timer(model, data) == ticked  # the other thread still holds them off
+        other.join()
+        assert _step_timer(model, data) > ticked and len(calls) > before  # the caller's timer is back
+    finally:
+        mujoco.set_mjcb_time(None)
+    unicycle, circle = get_vehicle("unicycle"), get_path("circle")
+    simulate_fleet(unicycle, circle, [InitialCondition()], duration=0.1)  # holds them off while it runs
+    ticked = _step_timer(model, data)
+    assert _step_timer(model, data) > ticked
 
 
 def test_fleet_models_split_the_vehicles_evenly_over_the_threads():

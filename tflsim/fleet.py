@@ -6,7 +6,8 @@ fleet model and ``MjData``; each thread runs whole shards, one after another, in
 without the GIL, so shards step in parallel. Per vehicle the rows are those of
 :func:`tflsim.simulation.simulate` with ``PhysicsOptions(actuation="joint")`` (tested to
 1e-9 m); a vehicle that stops (fails, or reaches an open path's end) comes to rest and its
-later rows repeat its last one, while the others go on.
+later rows repeat its last one, while the others go on. MuJoCo's profiling timers are off while
+the fleet runs (:func:`tflsim.mujoco_c.timers_off`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from models import PhysicsOptions, Vehicle
 from models.fleet import shards
 from paths import Path
 from tflsim.compiled_run import CompiledRun, fleet_plant
+from tflsim.mujoco_c import timers_off
 from tflsim.result import BatchResult
 from tflsim.simulation import InitialCondition, end_step
 
@@ -103,12 +105,13 @@ def simulate_fleet(
             k = run.advance(k, rows, 0)
 
     start = time.perf_counter()
-    if threads == 1 or len(runs) == 1:
-        for job in zip(runs, tables):
-            finish(job)
-    else:
-        with ThreadPoolExecutor(min(threads, len(runs))) as pool:
-            list(pool.map(finish, zip(runs, tables)))
+    with timers_off():  # ~0.6 us a step of a fleet model: what 5 cars' physics cost
+        if threads == 1 or len(runs) == 1:
+            for job in zip(runs, tables):
+                finish(job)
+        else:
+            with ThreadPoolExecutor(min(threads, len(runs))) as pool:
+                list(pool.map(finish, zip(runs, tables)))
     wall = time.perf_counter() - start
     return _result(runs, np.concatenate(tables, axis=1), vehicle.n, wall)
 

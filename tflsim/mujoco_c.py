@@ -7,8 +7,11 @@ that calls the C function runs at the raw C rate. It takes the ``_address`` of a
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 import mujoco
@@ -43,3 +46,36 @@ def _external_mj_step():
 
 
 mj_step_external = _external_mj_step()
+
+
+class _TimerHold:
+    """Who holds MuJoCo's step timers off: a count, so that nested and concurrent holders compose."""
+
+    lock = threading.Lock()
+    holders = 0
+    saved: int | None = None
+
+
+@contextlib.contextmanager
+def timers_off() -> Iterator[None]:
+    """MuJoCo's profiling timers off in this process while inside (``MjData.timer`` does not tick).
+
+    The ``mujoco`` package installs a timer callback (``mjcb_time``, a ``clock_gettime``) that
+    MuJoCo calls twice for each of a step's ~20 stages: ~0.6 us a step here, as much as the
+    physics of a few vehicles. MuJoCo's C library has none by default. The callback the process
+    had is put back when the last holder leaves; one set meanwhile (``mujoco.set_mjcb_time``) is
+    overwritten then.
+    """
+    slot = ctypes.c_void_p.in_dll(library(), "mjcb_time")
+    with _TimerHold.lock:
+        if _TimerHold.holders == 0:
+            _TimerHold.saved = slot.value
+            slot.value = None
+        _TimerHold.holders += 1
+    try:
+        yield
+    finally:
+        with _TimerHold.lock:
+            _TimerHold.holders -= 1
+            if _TimerHold.holders == 0:
+                slot.value = _TimerHold.saved
