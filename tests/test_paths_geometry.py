@@ -29,6 +29,18 @@ def test_arc_length_derivatives_match_finite_differences(name):
     assert np.allclose(np.hypot(*d[:, 1, :].T), 1.0, atol=1e-12)  # unit speed in s
 
 
+@pytest.mark.parametrize("name", ["indy", "indy-graph", "ontario-coarse"])
+def test_one_point_derivatives_are_the_vectorised_ones_bit_for_bit(name):
+    """A start's single point takes a Python-float route; it must give the arrays' numbers."""
+    path = get_path(name)
+    rng = np.random.default_rng(1)
+    seg = rng.integers(0, len(path.breaks) - 1, 200)
+    u = path.breaks[seg] + rng.uniform(0.0, 1.0, 200) * np.diff(path.breaks)[seg]
+    for order in range(5):
+        one = np.array([path._derivs(np.array(a), np.array(b), order) for a, b in zip(u, seg)])
+        assert np.array_equal(one, path._derivs(u, seg, order)), f"order {order}"
+
+
 @pytest.mark.parametrize("name", ["indy", "ontario", "sine"])
 def test_curvature_derivatives_match_finite_differences(name):
     path = get_path(name)
