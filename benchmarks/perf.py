@@ -6,8 +6,9 @@ Prints the Markdown section recorded in BENCHMARKS.md:
 
 1. One vehicle, control at every physics step, recording on, against the raw mj_step loop.
 2. Many vehicles (tflsim.fleet, 2 threads) against raw stepping of the same fleet models, N = 10 .. 10,000
-   (best of three of each, interleaved).
-3. The gymnasium env step against gymnasium's InvertedPendulum-v5 step, and the batched vector env.
+   (best of five of each, interleaved), and the fleet's cost per vehicle-step across N.
+3. The gymnasium env step against gymnasium's InvertedPendulum-v5 step, and the batched vector env against
+   the fleet and raw stepping (ten interleaved rounds).
 4. Per-step cost against the number of path waypoints (40 and 100,000).
 5. `tflsim bench --quick` on 1 and 2 worker processes.
 6. Memory: peak resident memory of a 1-minute and a 1-hour `tflsim run` (streamed).
@@ -16,6 +17,7 @@ Prints the Markdown section recorded in BENCHMARKS.md:
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import subprocess
@@ -36,7 +38,7 @@ from models import PhysicsOptions, VehiclePhysics, get_vehicle
 from models.fleet import Fleet, shards
 from paths import get_path, spline_through
 from tflsim.fleet import simulate_fleet
-from tflsim.mujoco_c import mj_step_external
+from tflsim.mujoco_c import mj_step_external, timers_off
 from tflsim.recording import RecordingWriter
 from tflsim.simulation import InitialCondition, SimulationOptions, end_step, simulate
 
@@ -102,45 +104,72 @@ def one_vehicle() -> list[str]:
     return rows
 
 
-def _raw_fleet_rate(car, count: int, steps: int, threads: int) -> float:
-    """Vehicle-steps/s of the fleet models alone (servo targets held), in the fleet's shards
-    (:func:`models.fleet.shards`) on ``threads`` threads: the best of three runs (this machine's
-    load changes within seconds)."""
+def _raw_models(car, sizes: list[int]) -> list[tuple[mujoco.MjModel, mujoco.MjData, int]]:
+    """Fleet models of ``sizes`` cars (model, data, cars), servo targets at the drive speed."""
     models = []
-    for part in shards(count, threads=threads, model_size=256):
-        fleet = Fleet.build(car, len(part), options=PhysicsOptions(actuation="joint"))
+    for size in sizes:
+        fleet = Fleet.build(car, size, options=PhysicsOptions(actuation="joint"))
         data = mujoco.MjData(fleet.model)
         data.ctrl[fleet.servo[:, 0]] = car.v
         _raw_steps(fleet.model._address, data._address, 2)
-        models.append((fleet.model, data))
-    best = 0.0
-    with ThreadPoolExecutor(threads) as pool:
-        for _ in range(3):
-            start = time.perf_counter()
-            list(pool.map(lambda md: _raw_steps(md[0]._address, md[1]._address, steps), models))
-            best = max(best, count * steps / (time.perf_counter() - start))
-    return best
+        models.append((fleet.model, data, size))
+    return models
+
+
+def _raw_rate(pool: ThreadPoolExecutor, models: list, steps: int, *, timers: bool) -> float:
+    """Vehicle-steps/s of ``steps`` raw steps of every model, on the pool's threads, with MuJoCo's
+    timers on or off (the fleet runs without them, the vector env with them)."""
+    with contextlib.nullcontext() if timers else timers_off():
+        start = time.perf_counter()
+        list(pool.map(lambda md: _raw_steps(md[0]._address, md[1]._address, steps), models))
+        wall = time.perf_counter() - start
+    return sum(size for _, _, size in models) * steps / wall
+
+
+def _best_fleet_rate(car, track, starts, duration: float, threads: int, runs: int) -> tuple[float, int]:
+    """(vehicle-steps/s, vehicles failed) of the fastest of ``runs`` fleet runs."""
+    fleets = [
+        simulate_fleet(car, track, starts, duration=duration, threads=threads, record_every=100) for _ in range(runs)
+    ]
+    fleet = max(fleets, key=lambda run: run.vehicle_steps_per_s)
+    return fleet.vehicle_steps_per_s, fleet.status.count("failed")
 
 
 def many_vehicles(threads: int = 2) -> list[str]:
+    """The fleet against raw stepping of its models, N = 10 .. 10,000 cars, ~400,000 vehicle-steps
+    a run, five rounds of the two interleaved (best of each: this machine's load changes within
+    seconds); then its cost per vehicle-step across N, on ``threads`` threads and on one."""
     car, track = get_vehicle("car"), get_path("indy")
-    rows = []
+    rows, per_thread, one_thread = [], {}, {}
     for count in (10, 100, 1000, 10_000):
         starts = [InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)]
-        duration = min(1.0, max(0.05, 200.0 / count))
-        # Best of three each, the fleet's runs and the raw runs next to one another.
-        runs = [simulate_fleet(car, track, starts, duration=duration, threads=threads, record_every=100)]
-        raw = _raw_fleet_rate(car, count, round(duration / 5e-4), threads)
-        runs += [simulate_fleet(car, track, starts, duration=duration, threads=threads, record_every=100) for _ in "ab"]
-        fleet = max(runs, key=lambda run: run.vehicle_steps_per_s)
-        rate = fleet.vehicle_steps_per_s
-        failed = fleet.status.count("failed")
+        steps = max(100, 400_000 // count)
+        duration = steps * 5e-4
+        models = _raw_models(car, [len(part) for part in shards(count, threads=threads, model_size=256)])
+        rate, failed, raw = 0.0, 0, 0.0
+        with ThreadPoolExecutor(threads) as pool:
+            for _ in range(5):
+                rate, failed = max((rate, failed), _best_fleet_rate(car, track, starts, duration, threads, 1))
+                raw = max(raw, _raw_rate(pool, models, steps, timers=False))
+        per_thread[count] = 1e9 / rate * threads
+        if count in (10, 1000):
+            one_thread[count] = 1e9 / _best_fleet_rate(car, track, starts, duration, 1, 5)[0]
         rows.append(
             f"| fleet of {count} cars, TFL + projection + metrics every physics step, {threads} threads"
             f"{f', {failed} failed' if failed else ''} | {rate / 1e6:.2f} M vehicle-steps/s "
-            f"({1e9 / rate * threads:.0f} ns per vehicle-step per thread) | raw fleet stepping {raw / 1e6:.2f} M/s | "
+            f"({per_thread[count]:.0f} ns per vehicle-step per thread) | raw fleet stepping {raw / 1e6:.2f} M/s | "
             f"{rate / raw:.2f} of raw (goal >= 0.5, and >= 2 M/s) |"
         )
+    costs = " / ".join(f"{cost:.0f}" for cost in per_thread.values())
+    rows.append(
+        f"| fleet cost per vehicle-step per thread at N = {' / '.join(f'{n:,}' for n in per_thread)}, "
+        f"{threads} threads | {costs} ns | | {max(per_thread.values()) / min(per_thread.values()):.2f}x "
+        "largest / smallest (goal: flat) |"
+    )
+    rows.append(
+        f"| the same on one thread at N = 10 and 1,000 | {one_thread[10]:.0f} and {one_thread[1000]:.0f} ns | | "
+        f"{one_thread[10] / one_thread[1000]:.2f}x |"
+    )
     return rows
 
 
@@ -191,27 +220,15 @@ def env_step() -> list[str]:
     # The third case ends every episode after 500 steps (a time limit of 0.25 s): from the
     # 500th step on, about count / 500 sub-environments restart a step, in Python.
     for count, time_limit in ((1000, None), (10_000, None), (1000, 0.25)):
-        rate, steps, restarts = _vector_env_rate(count, time_limit)
-        starts = [InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)]
-        fleet = max(
-            simulate_fleet(car, track, starts, duration=steps * 5e-4, threads=2, record_every=100).vehicle_steps_per_s
-            for _ in range(3)
-        )
-        episodes = ""
-        if time_limit is not None:
-            episodes = f", episodes of {round(time_limit / 5e-4)} steps ({restarts:.1f} restarts a step)"
-        rows.append(
-            f"| batched vector env, {count} cars (a fleet, 2 threads), one physics step each{episodes} | "
-            f"{rate / 1e6:.3f} M vehicle-steps/s ({rate * ours / 1e6:.0f}x one env's rate) | "
-            f"the fleet (TFL), same cars: {fleet / 1e6:.3f} M/s | {rate / fleet:.2f} of the fleet's rate "
-            "(goal: the many-vehicle rate) |"
-        )
+        rows.append(_vector_env_row(car, track, count, time_limit, ours))
     return rows
 
 
-def _vector_env_rate(count: int, time_limit: float | None) -> tuple[float, int, float]:
-    """(vehicle-steps/s, steps timed, restarts a step) of the vector env of ``count`` cars on two
-    threads at zero input, best of three; with a ``time_limit``, timed after the first episodes end."""
+def _vector_env_row(car, track, count: int, time_limit: float | None, one_env_us: float) -> str:
+    """The vector env of ``count`` cars on two threads at zero input against the fleet of the same
+    cars and raw stepping of models of its size, in ten interleaved rounds of ~0.1 s each (this
+    machine's slow spells last seconds; a round's three see about the same machine); with a
+    ``time_limit``, timed after the first episodes end."""
     envs = gym.make_vec(
         "tflsim/Car-v0",
         num_envs=count,
@@ -226,15 +243,31 @@ def _vector_env_rate(count: int, time_limit: float | None) -> tuple[float, int, 
     for _ in range(1 if time_limit is None else round(time_limit / 5e-4) + 1):
         envs.step(actions)  # compiles (or loads) outside the timing; the first episodes end
     steps = max(20, 200_000 // count)
-    rate, ends = 0.0, 0
-    for _ in range(3):  # best of three
-        start = time.perf_counter()
-        for _ in range(steps):
-            _, _, terminated, truncated, _ = envs.step(actions)
-            ends += int(np.count_nonzero(terminated | truncated))
-        rate = max(rate, steps * count / (time.perf_counter() - start))
+    starts = [InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)]
+    raw_models = _raw_models(car, [len(part) for part in np.array_split(np.arange(count), 2)])
+    rates, fleets, raws, ends = [], [], [], 0
+    with ThreadPoolExecutor(2) as pool:
+        for _ in range(10):
+            start = time.perf_counter()
+            for _ in range(steps):
+                _, _, terminated, truncated, _ = envs.step(actions)
+                ends += int(np.count_nonzero(terminated | truncated))
+            rates.append(steps * count / (time.perf_counter() - start))
+            fleets.append(_best_fleet_rate(car, track, starts, steps * 5e-4, 2, 1)[0])
+            raws.append(_raw_rate(pool, raw_models, steps, timers=True))
     envs.close()
-    return rate, steps, ends / (3 * steps)
+    rate, fleet, raw = max(rates), max(fleets), max(raws)
+    of_raw = float(np.median(np.array(rates) / np.array(raws)))
+    episodes = ""
+    if time_limit is not None:
+        episodes = f", episodes of {round(time_limit / 5e-4)} steps ({ends / (10 * steps):.1f} restarts a step)"
+    return (
+        f"| batched vector env, {count} cars (a fleet, 2 threads), one physics step each{episodes} | "
+        f"{rate / 1e6:.2f} M vehicle-steps/s, median {np.median(rates) / 1e6:.2f} "
+        f"({rate * one_env_us / 1e6:.0f}x one env's rate) | the fleet (TFL), same cars: {fleet / 1e6:.2f} M/s; "
+        f"raw stepping of two models of {count // 2}: {raw / 1e6:.2f} M/s | {rate / fleet:.2f} of the fleet's rate; "
+        f"{of_raw:.2f} of raw, median of the rounds (goal: >= 2 M/s and >= 0.5 of raw) |"
+    )
 
 
 def path_length() -> list[str]:
