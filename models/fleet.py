@@ -172,11 +172,12 @@ class Fleet:
         """Put copies ``which`` at states ``x`` (k, n) moving at ``xdot`` (k, n), servos on target, with
         no acceleration left from before (a copy that diverged restarts as a new one would)."""
         P = self.state_map.joint_of_state
+        dofs, velocity = self.dof_adr[which], xdot @ P.T
         data.qpos[self.qpos_adr[which]] = x @ P.T
-        data.qvel[self.dof_adr[which]] = xdot @ P.T
-        data.ctrl[self.servo[which]] = xdot @ P.T
-        data.qacc[self.dof_adr[which]] = 0.0
-        data.qacc_warmstart[self.dof_adr[which]] = 0.0
+        data.qvel[dofs] = velocity
+        data.ctrl[self.servo[which]] = velocity
+        data.qacc[dofs] = 0.0
+        data.qacc_warmstart[dofs] = 0.0
 
 
 def shards(count: int, *, threads: int, model_size: int) -> list[np.ndarray]:

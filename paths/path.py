@@ -65,6 +65,7 @@ class Path:
         self.breaks = breaks
         self._breaks_list = breaks.tolist()
         self.period = float(breaks[-1] - breaks[0])
+        self._last_u_at: tuple[float, tuple[float, int]] = (math.nan, (math.nan, 0))  # see _u_at
         self._build_arc_length_table()
 
     def _gauss(self, a: np.ndarray, b: np.ndarray, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -217,7 +218,17 @@ class Path:
         return u, seg
 
     def _u_at(self, s: float) -> tuple[float, int]:
-        """:meth:`u_of_s` for one arc length."""
+        """:meth:`u_of_s` for one arc length; the last one is remembered: a start looks its arc
+        length up twice in a row (:meth:`frenet` to place the vehicle, :meth:`project` to project
+        it), ~30 us each."""
+        last = self._last_u_at  # one read: another thread may replace it
+        if last[0] == s:
+            return last[1]
+        found = self._u_at_uncached(s)
+        self._last_u_at = (s, found)
+        return found
+
+    def _u_at_uncached(self, s: float) -> tuple[float, int]:
         s = s % self.length if self.closed else min(max(s, 0.0), self.length)
         table_s = self._table_s_list
         j = min(max(bisect.bisect_right(table_s, s) - 1, 0), len(table_s) - 2)

@@ -41,6 +41,14 @@ def test_one_point_derivatives_are_the_vectorised_ones_bit_for_bit(name):
         assert np.array_equal(one, path._derivs(u, seg, order)), f"order {order}"
 
 
+def test_remembered_arc_length_look_up_is_the_fresh_one():
+    path = get_path("indy")
+    for s in (10.0, 10.0, 250.5, 10.0, -3.0, path.length + 1.0, 250.5):
+        assert path._u_at(s) == path._u_at_uncached(s)
+        u, seg = path.u_of_s(np.array(s))
+        assert (float(u), int(seg)) == path._u_at_uncached(s)
+
+
 @pytest.mark.parametrize("name", ["indy", "ontario", "sine"])
 def test_curvature_derivatives_match_finite_differences(name):
     path = get_path(name)

@@ -29,6 +29,7 @@ from controllers.synthesis import abstract_law
 from models import PhysicsOptions, get_vehicle
 from paths import Path, get_path
 from paths.compiled import path_data
+from paths.projection import Projection
 from tflsim import compiled_loop as loop
 from tflsim.compiled_env import TIME_LIMIT
 from tflsim.compiled_loop import generated
@@ -114,10 +115,12 @@ class PathFollowingVectorEnv(VectorEnv):
         self._pool: ThreadPoolExecutor | None = None  # else on Python threads (see _advance)
         self._pool_pid = 0  # the process whose threads the pool has
 
-    def _draw(self, which: np.ndarray, options: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-        """Starts for sub-environments ``which`` (k,): their states (k, n) and arc lengths (k,) m."""
+    def _draw(self, which: np.ndarray, options: dict[str, Any]) -> tuple[np.ndarray, list[Projection]]:
+        """Starts for sub-environments ``which`` (k,): their states (k, n) and their output points'
+        projections, by Newton from the foot each was placed beside (the cold search, ~0.15 ms a
+        vehicle here, where it fails; right after the placing, which looked the same arc length up)."""
         a = min(self.offset_range, self.path.tube_radius / 2)
-        states, arcs = [], []
+        states, projections = [], []
         for i in which:
             drawn = {
                 "offset": float(self.np_random.uniform(-a, a)),
@@ -130,9 +133,10 @@ class PathFollowingVectorEnv(VectorEnv):
                 key: float(np.asarray(options[key])[i]) for key in ("s", "offset", "heading_offset") if key in options
             }
             start = InitialCondition(**{**drawn, **given})
-            states.append(start.resolve(self.vehicle, self.path))
-            arcs.append(start.s)
-        return np.array(states), np.array(arcs)
+            x = start.resolve(self.vehicle, self.path)
+            states.append(x)
+            projections.append(self.path.project(self.vehicle.output(x), near_s=start.s))
+        return np.array(states), projections
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset every sub-environment; ``options`` may give ``s``, ``offset``, ``heading_offset`` as (N,)."""
@@ -164,10 +168,9 @@ class PathFollowingVectorEnv(VectorEnv):
         terminated = (code != loop.RUNNING) & ~truncated
         return self._observations(), shared["reward"].copy(), terminated, truncated, {}
 
-    def _start(self, x: np.ndarray, s: np.ndarray, which: np.ndarray) -> None:
-        """Put vehicles ``which`` at states ``x`` (k, n), moving as the twin does, projected afresh by
-        Newton from the foot at the arc lengths ``s`` (k,) they were placed at (the cold search, ~0.15 ms
-        a vehicle here, where it fails).
+    def _start(self, x: np.ndarray, projections: list[Projection], which: np.ndarray) -> None:
+        """Put vehicles ``which`` at states ``x`` (k, n), moving as the twin does, with their output
+        points' ``projections`` (k) (:meth:`_draw`'s).
 
         Raises:
           ValueError: a start outside the path's tube.
@@ -188,7 +191,6 @@ class PathFollowingVectorEnv(VectorEnv):
             if len(self._batches) > 1:
                 self._sharded = ShardedStep([batch for _, batch in self._batches])
         xdot = np.array([self.vehicle.xdot(xi, 0.0) for xi in x])
-        projections = [self.path.project(self.vehicle.output(xi), near_s=float(si)) for xi, si in zip(x, s)]
         for rows, batch in self._batches:
             mine = (which >= rows.start) & (which < rows.stop)
             if mine.any():
