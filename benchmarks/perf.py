@@ -226,9 +226,10 @@ def env_step() -> list[str]:
 
 def _vector_env_row(car, track, count: int, time_limit: float | None, one_env_us: float) -> str:
     """The vector env of ``count`` cars on two threads at zero input against the fleet of the same
-    cars and raw stepping of models of its size, in ten interleaved rounds of ~0.1 s each (this
-    machine's slow spells last seconds; a round's three see about the same machine); with a
-    ``time_limit``, timed after the first episodes end."""
+    cars and raw stepping of models of its size, in ten interleaved rounds of ~0.1 s each, best of
+    each as for the fleet's rows, and the median of the rounds' ratios to raw (this machine's slow
+    spells last seconds; a round's three see about the same machine); with a ``time_limit``, timed
+    after the first episodes end."""
     envs = gym.make_vec(
         "tflsim/Car-v0",
         num_envs=count,
@@ -266,7 +267,7 @@ def _vector_env_row(car, track, count: int, time_limit: float | None, one_env_us
         f"{rate / 1e6:.2f} M vehicle-steps/s, median {np.median(rates) / 1e6:.2f} "
         f"({rate * one_env_us / 1e6:.0f}x one env's rate) | the fleet (TFL), same cars: {fleet / 1e6:.2f} M/s; "
         f"raw stepping of two models of {count // 2}: {raw / 1e6:.2f} M/s | {rate / fleet:.2f} of the fleet's rate; "
-        f"{of_raw:.2f} of raw, median of the rounds (goal: >= 2 M/s and >= 0.5 of raw) |"
+        f"{rate / raw:.2f} of raw (the rounds' median ratio {of_raw:.2f}) (goal: >= 2 M/s and >= 0.5 of raw) |"
     )
 
 
