@@ -6,7 +6,7 @@ Prints the Markdown section recorded in BENCHMARKS.md:
 
 1. One vehicle, control at every physics step, recording on, against the raw mj_step loop.
 2. Many vehicles (tflsim.fleet, 2 threads) against raw stepping of the same fleet models, N = 10 .. 10,000
-   (best of five of each, interleaved), and the fleet's cost per vehicle-step across N.
+   (five rounds of every N, best of each), and the fleet's cost per vehicle-step across N.
 3. The gymnasium env step against gymnasium's InvertedPendulum-v5 step, and the batched vector env against
    the fleet and raw stepping (ten interleaved rounds).
 4. Per-step cost against the number of path waypoints (40 and 100,000).
@@ -137,23 +137,32 @@ def _best_fleet_rate(car, track, starts, duration: float, threads: int, runs: in
 
 def many_vehicles(threads: int = 2) -> list[str]:
     """The fleet against raw stepping of its models, N = 10 .. 10,000 cars, ~400,000 vehicle-steps
-    a run, five rounds of the two interleaved (best of each: this machine's load changes within
-    seconds); then its cost per vehicle-step across N, on ``threads`` threads and on one."""
+    a run: five rounds, each every N's fleet run and raw run (best of each: this machine's load
+    changes within seconds, and the cost across N is compared in the same minutes); then on one
+    thread at N = 10 and 1,000, alternating."""
     car, track = get_vehicle("car"), get_path("indy")
-    rows, per_thread, one_thread = [], {}, {}
-    for count in (10, 100, 1000, 10_000):
-        starts = [InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)]
-        steps = max(100, 400_000 // count)
-        duration = steps * 5e-4
-        models = _raw_models(car, [len(part) for part in shards(count, threads=threads, model_size=256)])
-        rate, failed, raw = 0.0, 0, 0.0
-        with ThreadPoolExecutor(threads) as pool:
-            for _ in range(5):
-                rate, failed = max((rate, failed), _best_fleet_rate(car, track, starts, duration, threads, 1))
-                raw = max(raw, _raw_rate(pool, models, steps, timers=False))
+    counts = (10, 100, 1000, 10_000)
+    starts, steps, models = {}, {}, {}
+    for count in counts:
+        starts[count] = [
+            InitialCondition(s=float(s), offset=0.3) for s in np.linspace(0, track.length, count, endpoint=False)
+        ]
+        steps[count] = max(100, 400_000 // count)
+        models[count] = _raw_models(car, [len(part) for part in shards(count, threads=threads, model_size=256)])
+    rates, raws, one_thread = dict.fromkeys(counts, (0.0, 0)), dict.fromkeys(counts, 0.0), {10: 0.0, 1000: 0.0}
+    with ThreadPoolExecutor(threads) as pool:
+        for _ in range(5):
+            for count in counts:
+                duration = steps[count] * 5e-4
+                rates[count] = max(rates[count], _best_fleet_rate(car, track, starts[count], duration, threads, 1))
+                raws[count] = max(raws[count], _raw_rate(pool, models[count], steps[count], timers=False))
+            for count in one_thread:
+                rate = _best_fleet_rate(car, track, starts[count], steps[count] * 5e-4, 1, 1)[0]
+                one_thread[count] = max(one_thread[count], rate)
+    rows, per_thread = [], {}
+    for count in counts:
+        (rate, failed), raw = rates[count], raws[count]
         per_thread[count] = 1e9 / rate * threads
-        if count in (10, 1000):
-            one_thread[count] = 1e9 / _best_fleet_rate(car, track, starts, duration, 1, 5)[0]
         rows.append(
             f"| fleet of {count} cars, TFL + projection + metrics every physics step, {threads} threads"
             f"{f', {failed} failed' if failed else ''} | {rate / 1e6:.2f} M vehicle-steps/s "
@@ -166,9 +175,10 @@ def many_vehicles(threads: int = 2) -> list[str]:
         f"{threads} threads | {costs} ns | | {max(per_thread.values()) / min(per_thread.values()):.2f}x "
         "largest / smallest (goal: flat) |"
     )
+    one = {count: 1e9 / rate for count, rate in one_thread.items()}
     rows.append(
-        f"| the same on one thread at N = 10 and 1,000 | {one_thread[10]:.0f} and {one_thread[1000]:.0f} ns | | "
-        f"{one_thread[10] / one_thread[1000]:.2f}x |"
+        f"| the same on one thread at N = 10 and 1,000 | {one[10]:.0f} and {one[1000]:.0f} ns | | "
+        f"{one[10] / one[1000]:.2f}x |"
     )
     return rows
 
