@@ -79,6 +79,16 @@ def test_recording_holds_the_path_and_the_vehicle_outline(rrd):
     assert len(batch) == pytest.approx(3.0 / 0.05 + 1, abs=1)  # pose rate 20 Hz
 
 
+def test_strips_built_in_one_piece_are_what_rerun_makes_of_them():
+    rng = np.random.default_rng(0)
+    strips = [rng.normal(size=(k, 2)) * 100 for k in (2, 5, 1, 17)]
+    ours = recording._strips(strips)
+    theirs = rr.components.LineStrip3DBatch([recording._flat(s) for s in strips]).as_arrow_array()
+    assert ours.type == theirs.type and ours.to_pylist() == theirs.to_pylist()
+    assert rr.components.LineStrip3DBatch(ours).as_arrow_array() is ours  # taken as it is, not converted
+    assert recording._strips([]).to_pylist() == []
+
+
 def test_recording_passes_rerun_rrd_verify(rrd):
     rerun = Path(sys.executable).parent / "rerun"
     command = [str(rerun)] if rerun.exists() else [sys.executable, "-m", "rerun_cli"]

@@ -26,6 +26,7 @@ outcome and sizes are recording properties, so :func:`read_recording` rebuilds t
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import os
 import uuid
@@ -35,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path as FilePath
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
@@ -66,6 +68,25 @@ _TRAIL_SEGMENT = 200  # samples per trail segment: O(N * segment) points, not O(
 def _flat(points: np.ndarray) -> np.ndarray:
     """(..., 2) ground-plane points as (..., 3) with z = 0."""
     return np.concatenate([points, np.zeros((*points.shape[:-1], 1))], axis=-1)
+
+
+@functools.cache
+def _strip_type() -> pa.DataType:
+    """The Arrow type of rerun's line strips, as rerun itself converts them."""
+    return rr.components.LineStrip3DBatch([np.zeros((2, 3))]).as_arrow_array().type
+
+
+def _strips(strips: list[np.ndarray]) -> pa.Array:
+    """Ground-plane line strips (each (m, 2), m) as rerun's Arrow array of 3-D strips, from one
+    concatenation: rerun's own conversion walks them in Python, ~15 us a strip, which had been
+    most of a recorded row's cost (a chunk's vehicle outlines and trail hold ~1,000 strips)."""
+    lengths = np.fromiter((len(strip) for strip in strips), dtype=np.int32, count=len(strips))
+    offsets = np.zeros(len(strips) + 1, dtype=np.int32)
+    np.cumsum(lengths, out=offsets[1:])
+    points = _flat(np.concatenate(strips) if strips else np.zeros((0, 2))).astype(np.float32).reshape(-1)
+    kind = _strip_type()
+    vectors = pa.FixedSizeListArray.from_arrays(pa.array(points), type=kind.value_type)
+    return pa.ListArray.from_arrays(pa.array(offsets), vectors, type=kind)
 
 
 def blueprint(bounds: np.ndarray) -> rrb.Blueprint:
@@ -191,9 +212,7 @@ class RecordingWriter:
             rr.send_columns(
                 "world/vehicle",
                 indexes=[times],
-                columns=rr.LineStrips3D.columns(strips=[_flat(s) for s in strips]).partition(
-                    lengths=[len(outlines)] * len(rows)
-                ),
+                columns=rr.LineStrips3D.columns(strips=_strips(strips)).partition(lengths=[len(outlines)] * len(rows)),
                 recording=rec,
             )
             rr.send_columns(
@@ -214,7 +233,7 @@ class RecordingWriter:
             rr.send_columns(
                 f"world/trail/{self._segment}",
                 indexes=[rr.TimeColumn(TIMELINE, duration=[t for t, _ in self._trail[start:stop]])],
-                columns=rr.LineStrips3D.columns(strips=[_flat(p) for p in pieces]).partition(lengths=[1] * len(pieces)),
+                columns=rr.LineStrips3D.columns(strips=_strips(pieces)).partition(lengths=[1] * len(pieces)),
                 recording=rec,
             )
             self._segment += 1
