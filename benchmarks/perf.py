@@ -137,9 +137,9 @@ def _best_fleet_rate(car, track, starts, duration: float, threads: int, runs: in
 
 def many_vehicles(threads: int = 2) -> list[str]:
     """The fleet against raw stepping of its models, N = 10 .. 10,000 cars, ~400,000 vehicle-steps
-    a run: five rounds, each every N's fleet run and raw run (best of each: this machine's load
-    changes within seconds, and the cost across N is compared in the same minutes); then on one
-    thread at N = 10 and 1,000, alternating."""
+    a run (at least 100 steps: 1,000,000 at N = 10,000): five rounds, each every N's fleet run and
+    raw run (best of each: this machine's load changes within seconds, and the cost across N is
+    compared in the same minutes); then on one thread at N = 10 and 1,000, alternating."""
     car, track = get_vehicle("car"), get_path("indy")
     counts = (10, 100, 1000, 10_000)
     starts, steps, models = {}, {}, {}
@@ -275,7 +275,8 @@ def _vector_env_row(car, track, count: int, time_limit: float | None, one_env_us
     return (
         f"| batched vector env, {count} cars (a fleet, 2 threads), one physics step each{episodes} | "
         f"{rate / 1e6:.2f} M vehicle-steps/s, median {np.median(rates) / 1e6:.2f} "
-        f"({rate * one_env_us / 1e6:.0f}x one env's rate) | the fleet (TFL), same cars: {fleet / 1e6:.2f} M/s; "
+        f"({rate * one_env_us / 1e6:.0f}x one env's rate) | the fleet (TFL, MuJoCo's timers off), same cars: "
+        f"{fleet / 1e6:.2f} M/s; "
         f"raw stepping of two models of {count // 2}: {raw / 1e6:.2f} M/s | {rate / fleet:.2f} of the fleet's rate; "
         f"{rate / raw:.2f} of raw (the rounds' median ratio {of_raw:.2f}) (goal: >= 2 M/s and >= 0.5 of raw) |"
     )

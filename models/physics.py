@@ -77,27 +77,35 @@ def build_mjspec(vehicle: Vehicle, *, options: PhysicsOptions = PhysicsOptions()
     return mjspec
 
 
-#: Per passive stage of MuJoCo's step, the model fields that must all be zero for it to add nothing.
-_PASSIVE_STAGES = {
-    mujoco.mjtDisableBit.mjDSBL_SPRING: ("jnt_stiffness", "jnt_stiffnesspoly", "tendon_stiffness",
-                                         "tendon_stiffnesspoly", "flex_stiffness", "flex_edgestiffness"),
-    mujoco.mjtDisableBit.mjDSBL_DAMPER: ("dof_damping", "dof_dampingpoly", "tendon_damping", "tendon_dampingpoly",
-                                         "actuator_damping", "actuator_dampingpoly", "flex_damping",
-                                         "flex_edgedamping"),
-}  # fmt: skip
+#: Model fields behind MuJoCo's passive forces; all zero, the stage adds nothing. Every supported
+#: MuJoCo has these (read as they are: a renamed field must fail here, not pass) ...
+_PASSIVE_FIELDS = ("jnt_stiffness", "tendon_stiffness", "dof_damping", "tendon_damping", "body_gravcomp")
+#: ... and these came later (a MuJoCo without one has no such force).
+_LATER_PASSIVE_FIELDS = ("jnt_stiffnesspoly", "tendon_stiffnesspoly", "dof_dampingpoly", "tendon_dampingpoly",
+                         "actuator_damping", "actuator_dampingpoly")  # fmt: skip
 
 
 def skip_idle_stages(model: mujoco.MjModel) -> mujoco.MjModel:
-    """Turn off the passive stages of ``model`` that would add only zeros (springs where nothing
-    is stiff, dampers where nothing is damped); returns ``model``.
+    """Turn MuJoCo's passive stage off (its spring and damper flags) for ``model`` where it would add
+    only zeros; returns ``model``.
 
-    MuJoCo runs them whether or not anything has stiffness or damping. The vehicles have
-    neither: skipping the stages leaves every number the same, bit for bit (tested), and makes
-    ``mj_step`` ~10 % cheaper for them.
+    MuJoCo runs the stage whether or not anything is stiff or damped. Idle means: no stiffness,
+    damping or gravity compensation anywhere, no flex, no plugin, no fluid (``density`` and
+    ``viscosity`` 0) and no ``mjcb_passive`` callback when the model is built (one installed later
+    is not called for it). The vehicles are idle: skipping the stage leaves every number the
+    same, bit for bit (tested), and makes ``mj_step`` ~10 % cheaper for them.
     """
-    for flag, fields in _PASSIVE_STAGES.items():
-        if not any(np.any(getattr(model, name, ())) for name in fields):
-            model.opt.disableflags |= int(flag)
+    idle = (
+        not any(np.any(getattr(model, name)) for name in _PASSIVE_FIELDS)
+        and not any(np.any(getattr(model, name, ())) for name in _LATER_PASSIVE_FIELDS)
+        and model.nflex == 0
+        and model.nplugin == 0
+        and model.opt.density == 0.0
+        and model.opt.viscosity == 0.0
+        and mujoco.get_mjcb_passive() is None
+    )
+    if idle:
+        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SPRING | mujoco.mjtDisableBit.mjDSBL_DAMPER)
     return model
 
 

@@ -4,11 +4,12 @@ against one-vehicle runs, and the compiled path geometry against the scalar Pyth
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 import os
 import subprocess
 import sys
 import threading
-import time
+import warnings
 
 import mujoco
 import numpy as np
@@ -135,6 +136,9 @@ def test_fleet_is_the_same_on_any_number_of_threads_and_rows_can_be_thinned():
     assert thin.times[-1] == one.times[-1] == pytest.approx(2.0)
 
 
+FREE_BODY = '<mujoco><worldbody><body><freejoint/><geom size="1"/></body></worldbody></mujoco>'
+
+
 def _step_timer(model, data) -> float:
     """MuJoCo's accumulated step time of ``data`` after one more step."""
     mujoco.mj_step(model, data)
@@ -142,37 +146,63 @@ def _step_timer(model, data) -> float:
 
 
 def test_timers_are_off_inside_and_back_after_nested_and_concurrent_holders():
-    model = mujoco.MjModel.from_xml_string(
-        '<mujoco><worldbody><body><freejoint/><geom size="1"/></body></worldbody></mujoco>'
-    )
+    model = mujoco.MjModel.from_xml_string(FREE_BODY)
     data = mujoco.MjData(model)
     assert _step_timer(model, data) > 0.0  # the mujoco package's default timer
     calls = []
     mujoco.set_mjcb_time(lambda: calls.append(1) or float(len(calls)))  # a timer of the caller's
     try:
         ticked = _step_timer(model, data)
-        inside = threading.Event()
+        inside, leave = threading.Event(), threading.Event()
 
-        def hold_a_while():
+        def hold_until_told():
             with timers_off():
                 inside.set()
-                time.sleep(0.2)
+                leave.wait(timeout=60)
 
-        other = threading.Thread(target=hold_a_while)
+        other = threading.Thread(target=hold_until_told)
         other.start()
-        inside.wait()
+        inside.wait(timeout=60)
         with timers_off(), timers_off():
             before = len(calls)
             assert _step_timer(model, data) == ticked and len(calls) == before
         assert _step_timer(model, data) == ticked  # the other thread still holds them off
+        leave.set()
         other.join()
         assert _step_timer(model, data) > ticked and len(calls) > before  # the caller's timer is back
+        with timers_off():
+            mujoco.set_mjcb_time(None)  # the package's default, set while held: left as it is
+        ticked = _step_timer(model, data)
+        assert _step_timer(model, data) > ticked and mujoco.get_mjcb_time() is None
     finally:
         mujoco.set_mjcb_time(None)
     unicycle, circle = get_vehicle("unicycle"), get_path("circle")
     simulate_fleet(unicycle, circle, [InitialCondition()], duration=0.1)  # holds them off while it runs
     ticked = _step_timer(model, data)
     assert _step_timer(model, data) > ticked
+
+
+def _timer_ticks_in_child(connection) -> None:
+    model = mujoco.MjModel.from_xml_string(FREE_BODY)
+    data = mujoco.MjData(model)
+    ticked = _step_timer(model, data)
+    with timers_off():
+        held = _step_timer(model, data) == ticked
+    connection.send((_step_timer(model, data) > ticked, held))
+
+
+def test_a_child_forked_while_timers_are_held_off_starts_unheld():
+    context = multiprocessing.get_context("fork")
+    mine, theirs = context.Pipe()
+    with timers_off(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # fork() of a multi-threaded process (3.12+)
+        child = context.Process(target=_timer_ticks_in_child, args=(theirs,))
+        child.start()
+    got = mine.recv() if mine.poll(60) else None
+    child.join(30)
+    if child.exitcode is None:
+        child.kill()
+    assert child.exitcode == 0 and got == (True, True)
 
 
 def test_fleet_models_split_the_vehicles_evenly_over_the_threads():

@@ -153,13 +153,33 @@ def test_skipping_idle_passive_stages_changes_no_number(name, actuation):
     assert np.array_equal(finals[0], finals[1])
 
 
-def test_a_damped_or_stiff_model_keeps_its_passive_stages():
+@pytest.mark.parametrize(
+    ("body", "option"),
+    [
+        ('<body><joint damping="1"/><geom size="1"/></body>', ""),
+        ('<body><joint stiffness="2"/><geom size="1"/></body>', ""),
+        ('<body gravcomp="1"><freejoint/><geom size="1"/></body>', ""),
+        ('<body><freejoint/><geom size="1"/></body>', '<option density="1.2" viscosity="1e-5"/>'),
+    ],
+)
+def test_a_model_with_passive_forces_keeps_its_passive_stage(body, option):
+    """Damping, stiffness, gravity compensation, fluid: each keeps the stage on."""
+    xml = f"<mujoco>{option}<worldbody>{body}</worldbody></mujoco>"
+    model = skip_idle_stages(mujoco.MjModel.from_xml_string(xml))
+    assert not model.opt.disableflags & (mujoco.mjtDisableBit.mjDSBL_SPRING | mujoco.mjtDisableBit.mjDSBL_DAMPER)
+
+
+def test_a_passive_callback_keeps_the_stage():
     model = mujoco.MjModel.from_xml_string(
-        '<mujoco><worldbody><body><joint name="a" damping="1"/><geom size="1"/></body>'
-        '<body><joint name="b" stiffness="2"/><geom size="1"/></body></worldbody></mujoco>'
+        '<mujoco><worldbody><body><freejoint/><geom size="1"/></body></worldbody></mujoco>'
     )
-    flags = skip_idle_stages(model).opt.disableflags
-    assert not flags & (mujoco.mjtDisableBit.mjDSBL_SPRING | mujoco.mjtDisableBit.mjDSBL_DAMPER)
+    mujoco.set_mjcb_passive(lambda m, d: None)
+    try:
+        kept = skip_idle_stages(model).opt.disableflags
+    finally:
+        mujoco.set_mjcb_passive(None)
+    assert not kept & mujoco.mjtDisableBit.mjDSBL_DAMPER
+    assert skip_idle_stages(model).opt.disableflags & mujoco.mjtDisableBit.mjDSBL_DAMPER  # idle once it is gone
 
 
 def test_invalid_physics_options():

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import functools
+import os
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -55,16 +56,30 @@ class _TimerHold:
     holders = 0
     saved: int | None = None
 
+    @classmethod
+    def after_fork_in_child(cls) -> None:
+        """A forked child has none of the holding threads: it starts unheld, timers as they were."""
+        cls.lock = threading.Lock()  # another thread may have held it at the fork
+        if cls.holders:
+            cls.holders = 0
+            slot = ctypes.c_void_p.in_dll(library(), "mjcb_time")
+            if slot.value is None:
+                slot.value = cls.saved
+
+
+os.register_at_fork(after_in_child=_TimerHold.after_fork_in_child)
+
 
 @contextlib.contextmanager
 def timers_off() -> Iterator[None]:
-    """MuJoCo's profiling timers off in this process while inside (``MjData.timer`` does not tick).
+    """MuJoCo's profiling timers off in this process while inside (``MjData.timer`` does not tick,
+    in any thread).
 
     The ``mujoco`` package installs a timer callback (``mjcb_time``, a ``clock_gettime``) that
     MuJoCo calls twice for each of a step's ~20 stages: ~0.6 us a step here, as much as the
-    physics of a few vehicles. MuJoCo's C library has none by default. The callback the process
-    had is put back when the last holder leaves; one set meanwhile (``mujoco.set_mjcb_time``) is
-    overwritten then.
+    physics of a few vehicles. MuJoCo's C library has none by default. When the last holder
+    leaves, the callback the process had is put back, unless one was set meanwhile
+    (``mujoco.set_mjcb_time``), which is then left as it is.
     """
     slot = ctypes.c_void_p.in_dll(library(), "mjcb_time")
     with _TimerHold.lock:
@@ -77,5 +92,5 @@ def timers_off() -> Iterator[None]:
     finally:
         with _TimerHold.lock:
             _TimerHold.holders -= 1
-            if _TimerHold.holders == 0:
+            if _TimerHold.holders == 0 and slot.value is None:
                 slot.value = _TimerHold.saved
