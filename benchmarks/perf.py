@@ -77,7 +77,7 @@ def _recorded_run_us(car, track, options: SimulationOptions) -> float:
 
 def one_vehicle() -> list[str]:
     """TFL at every physics step with the recording streamed as `tflsim run` does it, against raw
-    mj_step: three rounds, each the raw loop then the runs, best of each (the load changes fast)."""
+    mj_step: five rounds, each the raw loop then the runs, best of each (the load changes fast)."""
     car, track = get_vehicle("car"), get_path("indy")
     physics = VehiclePhysics.build(car)
     dt = PhysicsOptions().timestep
@@ -87,7 +87,7 @@ def one_vehicle() -> list[str]:
         simulate(car, track, make_controller("tfl", car, track), options=options)
     raw = raw_c = math.inf
     loops = dict.fromkeys(cases, math.inf)
-    for _ in range(3):
+    for _ in range(5):
         python, c_loop = raw_step_us(physics)
         raw, raw_c = min(raw, python), min(raw_c, c_loop)
         for compiled, duration in cases:
