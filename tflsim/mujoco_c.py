@@ -67,7 +67,8 @@ class _TimerHold:
                 slot.value = cls.saved
 
 
-os.register_at_fork(after_in_child=_TimerHold.after_fork_in_child)
+if hasattr(os, "register_at_fork"):  # POSIX; where there is no fork there is nothing to reset
+    os.register_at_fork(after_in_child=_TimerHold.after_fork_in_child)
 
 
 @contextlib.contextmanager
