@@ -92,6 +92,7 @@ def timers_off() -> Iterator[None]:
         yield
     finally:
         with _TimerHold.lock:
-            _TimerHold.holders -= 1
+            # Not below 0: a child forked inside a hold starts unheld, then leaves the hold it forked in.
+            _TimerHold.holders = max(0, _TimerHold.holders - 1)
             if _TimerHold.holders == 0 and slot.value is None:
                 slot.value = _TimerHold.saved
