@@ -41,7 +41,7 @@ class PolynomialPath(Path):
     def _derivs(self, u: np.ndarray, segment: np.ndarray, order: int) -> np.ndarray:
         u = np.asarray(u, dtype=float)
         segment = np.asarray(segment)
-        if u.ndim == 0 and segment.ndim == 0:  # one point (a start): Python floats, 5x faster
+        if u.ndim == 0 and segment.ndim == 0:  # one point (a start): Python floats, ~8 us against ~70
             return np.array(self._derivs_at(float(u), int(segment), order))
         t = (u - self.breaks[segment])[..., None]
         out = np.empty((*u.shape, order + 1, 2))
