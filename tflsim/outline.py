@@ -63,20 +63,24 @@ def vehicle_outlines(physics: VehiclePhysics, states: np.ndarray) -> list[np.nda
       One array per geom, shape (k, m_g + 1, 2), m: the outline's vertices with the
       first repeated at the end (a closed strip) at each of the k states.
     """
-    model = physics.model
+    model, state_map = physics.model, physics.state_map
     geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0]
-    local = [_local_points(int(model.geom_type[g]), model.geom_size[g]) for g in geoms]
     data = mujoco.MjData(model)
-    positions = np.empty((len(states), len(geoms), 3))
-    frames = np.empty((len(states), len(geoms), 3, 3))
-    for k, x in enumerate(np.asarray(states, dtype=float)):
-        physics.state_map.write(data, x, np.zeros_like(x))
+    # Joint positions of every state in one product; the loop then only places and moves (~3 us a
+    # state, against ~20 through StateMap.write, which also sets velocities kinematics ignores).
+    joints = np.asarray(states, dtype=float) @ state_map.joint_of_state.T
+    positions = np.empty((len(joints), model.ngeom, 3))
+    frames = np.empty((len(joints), model.ngeom, 9))
+    for k, q in enumerate(joints):
+        data.qpos[state_map.qpos_adr] = q
         mujoco.mj_kinematics(model, data)
-        positions[k] = data.geom_xpos[geoms]
-        frames[k] = data.geom_xmat[geoms].reshape(-1, 3, 3)
+        positions[k] = data.geom_xpos
+        frames[k] = data.geom_xmat
     outlines = []
-    for j, points in enumerate(local):
-        world = positions[:, j, None, :2] + np.einsum("kab,mb->kma", frames[:, j, :2, :], points)
-        hull = _hull_indices(world[0])
-        outlines.append(world[:, np.r_[hull, hull[:1]], :])
+    for g in geoms:
+        points = _local_points(int(model.geom_type[g]), model.geom_size[g])
+        rotations = frames[:, g].reshape(-1, 3, 3)[:, :2, :]
+        hull = _hull_indices(positions[0, g, :2] + points @ rotations[0].T)
+        corners = points[np.r_[hull, hull[:1]]]
+        outlines.append(positions[:, g, None, :2] + np.einsum("kab,mb->kma", rotations, corners))
     return outlines
