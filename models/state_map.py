@@ -8,6 +8,7 @@ are unbounded reals, so headings stay unwrapped on both sides.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import mujoco
@@ -15,6 +16,22 @@ import numpy as np
 import sympy as sp
 
 from models.spec import VehicleSpec
+
+
+@functools.lru_cache(maxsize=64)
+def _joint_matrix(
+    name: str, state_names: tuple[str, ...], expressions: tuple[str, ...]
+) -> tuple[tuple[float, ...], ...]:
+    """Rows of P (joint positions = P @ x) from the joint expressions; cached, since sympy takes
+    ~1.4 ms here and every model build (a run, a recording, an env) asks for the same table."""
+    symbols = [sp.Symbol(s) for s in state_names]
+    rows = []
+    for expr in expressions:
+        matrix, offset = sp.linear_eq_to_matrix([sp.sympify(expr)], symbols)
+        if any(offset):
+            raise ValueError(f"{name}: joint expression {expr!r} must be linear without offset")
+        rows.append(tuple(float(c) for c in matrix))
+    return tuple(rows)
 
 
 @dataclass(frozen=True)
@@ -48,17 +65,10 @@ class StateMap:
             raise ValueError(
                 f"{spec.name}: MJCF joints {names} do not match the declared joint table {list(spec.joint_positions)}"
             )
-        symbols = [sp.Symbol(s) for s in spec.state_names]
-        rows = []
-        for expr in spec.joint_positions.values():
-            matrix, offset = sp.linear_eq_to_matrix([sp.sympify(expr)], symbols)
-            if any(offset):
-                raise ValueError(f"{spec.name}: joint expression {expr!r} must be linear without offset")
-            rows.append([float(c) for c in matrix])
-        P = np.array(rows)
+        P = np.array(_joint_matrix(spec.name, spec.state_names, tuple(spec.joint_positions.values())))
         names = list(spec.joint_positions)
         rate_states = np.array([spec.state_names.index(s) for s in spec.rate_states], dtype=int)
-        position_states = np.array([i for i in range(len(symbols)) if i not in set(rate_states)], dtype=int)
+        position_states = np.array([i for i in range(len(spec.state_names)) if i not in set(rate_states)], dtype=int)
         return cls(
             qpos_adr=np.array([model.joint(j).qposadr[0] for j in names]),
             dof_adr=np.array([model.joint(j).dofadr[0] for j in names]),

@@ -187,14 +187,14 @@ class RecordingWriter:
         poses = np.flatnonzero((self.rows + np.arange(count)) % stride == 0)
         self._send_poses(chunk, poses)
         for field, entity in PLOTS.items():
-            values = getattr(chunk, field).astype(float)
+            values = np.asarray(getattr(chunk, field), dtype=float)  # no copy when already float
             rr.send_columns(entity, indexes=[times], columns=rr.Scalars.columns(scalars=values), recording=rec)
         width = chunk.xi.shape[1]
         if width:
-            columns = rr.Scalars.columns(scalars=chunk.xi.reshape(-1)).partition(lengths=[width] * count)
+            columns = rr.Scalars.columns(scalars=chunk.xi.reshape(-1)).partition(lengths=np.full(count, width))
             rr.send_columns(TRANSVERSE, indexes=[times], columns=columns, recording=rec)
         self._names, packed = _packed_columns(chunk, self.vehicle)
-        columns = rr.Scalars.columns(scalars=packed.reshape(-1)).partition(lengths=[packed.shape[1]] * count)
+        columns = rr.Scalars.columns(scalars=packed.reshape(-1)).partition(lengths=np.full(count, packed.shape[1]))
         rr.send_columns(COLUMNS, indexes=[times], columns=columns, recording=rec)
         self._last = chunk
         self.rows += count
@@ -212,7 +212,9 @@ class RecordingWriter:
             rr.send_columns(
                 "world/vehicle",
                 indexes=[times],
-                columns=rr.LineStrips3D.columns(strips=_strips(strips)).partition(lengths=[len(outlines)] * len(rows)),
+                columns=rr.LineStrips3D.columns(strips=_strips(strips)).partition(
+                    lengths=np.full(len(rows), len(outlines))
+                ),
                 recording=rec,
             )
             rr.send_columns(
@@ -233,7 +235,7 @@ class RecordingWriter:
             rr.send_columns(
                 f"world/trail/{self._segment}",
                 indexes=[rr.TimeColumn(TIMELINE, duration=[t for t, _ in self._trail[start:stop]])],
-                columns=rr.LineStrips3D.columns(strips=_strips(pieces)).partition(lengths=[1] * len(pieces)),
+                columns=rr.LineStrips3D.columns(strips=_strips(pieces)).partition(lengths=np.ones(len(pieces))),
                 recording=rec,
             )
             self._segment += 1
