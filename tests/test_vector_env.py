@@ -11,6 +11,7 @@ import pytest
 import tflsim  # noqa: F401  (registers the ids)
 from models import PhysicsOptions
 from tflsim.env_batch import EnvBatch, ShardedStep
+from tflsim.simulation import InitialCondition
 from tflsim.vector_env import PathFollowingVectorEnv
 
 
@@ -64,6 +65,25 @@ def test_the_same_seed_gives_the_same_batch():
         first, ra, *_ = a.step(np.full((5, 1), 0.01))
         again, rb, *_ = b.step(np.full((5, 1), 0.01))
     assert np.array_equal(first, again) and np.array_equal(ra, rb)
+
+
+def test_random_starts_are_one_draw_and_one_placing_per_vehicle():
+    # The batch draws and places all its starts at once: the numbers, states and projections of
+    # one draw per vehicle and quantity (as the single env draws) placed one at a time.
+    envs = make(6, path="indy", offset_range=0.8, heading_range=0.05)
+    envs.reset(seed=21)
+    rng, _ = gym.utils.seeding.np_random(21)
+    path, vehicle = envs.unwrapped.path, envs.unwrapped.vehicle
+    (_, batch), *_ = envs.unwrapped._batches
+    for i in range(6):
+        offset, heading, s = rng.uniform(-0.8, 0.8), rng.uniform(-0.05, 0.05), rng.uniform(0.0, path.length)
+        x = InitialCondition(s=s, offset=offset, heading_offset=heading).resolve(vehicle, path)
+        p = path.project(vehicle.output(x), near_s=s)
+        assert np.allclose(batch.x[i], x, rtol=0, atol=1e-9)
+        assert batch.s_last[i] == pytest.approx(p.s, abs=1e-9) and batch.dist[i] == pytest.approx(p.distance, abs=1e-9)
+        assert batch.slip_limit[i] == pytest.approx(
+            batch.task.max_slip_ratio * np.hypot(*vehicle.fgh(x)[0][:2]), rel=1e-12
+        )
 
 
 def test_a_finished_sub_env_resets_on_the_next_step():

@@ -8,7 +8,6 @@ vector environment one batch per thread on fleet models.
 
 from __future__ import annotations
 
-import math
 import os
 import threading
 from dataclasses import dataclass, field
@@ -139,28 +138,42 @@ class EnvBatch:
         self._table, self._scalars = pack(compiled_env.ARGUMENTS, arrays)
         self._step_packed = self.task.module.env_step_packed
 
-    def start(self, which: np.ndarray, x: np.ndarray, *, projections: list[Projection] | None = None) -> None:
+    def start(
+        self,
+        which: np.ndarray,
+        x: np.ndarray,
+        *,
+        projections: list[Projection] | None = None,
+        drifts: np.ndarray | None = None,
+    ) -> None:
         """Start vehicles ``which`` (k,) at states ``x`` (k, n), already placed in the model, with
         their output points' projections (cold ones when not given); fills their observations.
+
+        Args:
+          drifts: (k, n) ``f(x)`` of the twin at those states (their motion at zero input), where the
+            caller has them (placing them needed them); else computed here.
 
         Raises:
           ValueError: a start outside the path's tube.
         """
         task = self.task
-        outputs = [task.vehicle.output(xi) for xi in x]
+        outputs = np.array([task.vehicle.output(xi) for xi in x]).reshape(-1, 2)
         if projections is None:
             projections = [cold_project(task.path, float(y[0]), float(y[1])) for y in outputs]
         if any(abs(p.distance) >= task.path.tube_radius for p in projections):  # before changing anything
             raise ValueError("a start is outside the path's tube; start closer")
-        for i, xi, y, p in zip(which, x, outputs, projections):
-            self.x[i], self.y[i] = xi, y
-            self.u_path[i], self.seg[i], self.dist[i], self.at_end[i], self.s_last[i] = (
-                p.u, p.segment, p.distance, p.at_end, p.s
-            )  # fmt: skip
-            self.progress[i], self.steps[i], self.slip[i], self.reward[i] = 0.0, 0, 0.0, 0.0
-            self.open_target[i] = task.path.length - p.s
-            self.slip_limit[i] = task.max_slip_ratio * math.hypot(*task.vehicle.fgh(xi)[0][:2])
-            self.fresh[i], self.code[i], self.pending[i] = True, loop.RUNNING, True
+        if drifts is None:
+            drifts = np.array([task.vehicle.fgh(xi)[0] for xi in x]).reshape(len(x), -1)
+        self.x[which], self.y[which] = x, outputs
+        self.u_path[which] = [p.u for p in projections]
+        self.seg[which] = [p.segment for p in projections]
+        self.dist[which] = [p.distance for p in projections]
+        self.at_end[which] = [p.at_end for p in projections]
+        self.s_last[which] = s = np.array([p.s for p in projections])
+        self.progress[which], self.steps[which], self.slip[which], self.reward[which] = 0.0, 0, 0.0, 0.0
+        self.open_target[which] = task.path.length - s
+        self.slip_limit[which] = task.max_slip_ratio * np.hypot(drifts[:, 0], drifts[:, 1])
+        self.fresh[which], self.code[which], self.pending[which] = True, loop.RUNNING, True
         self.row_count[0] = 0  # a batch with a log has one vehicle: its log starts over
         self._finish(score=False)
 

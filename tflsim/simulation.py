@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,18 +61,28 @@ class InitialCondition:
             if len(self.state) != vehicle.n:
                 raise ValueError(f"initial state needs {vehicle.n} numbers ({', '.join(vehicle.spec.state_names)})")
             return np.array(self.state, dtype=float)
-        f = path.frenet(np.array(self.s))
-        heading = math.atan2(f["T"][1], f["T"][0])
-        x = vehicle.state_on_path(f["point"], heading, float(f["kappa"]))
-        x[:2] += self.offset * np.asarray(f["N"])  # shift the whole vehicle sideways
-        if self.heading_offset:
-            y = vehicle.output(x)
-            for i, state in enumerate(vehicle.spec.states):
-                if state.unit == "rad" and "heading" in state.description:
-                    x[i] += self.heading_offset
-            # Turn the vehicle about its output point (a trailer's axle would otherwise swing by L dtheta).
-            x[:2] += y - vehicle.output(x)
-        return x
+        frame = path.frenet(np.array(self.s))
+        return place_beside(vehicle, frame, offset=self.offset, heading_offset=self.heading_offset)
+
+
+def place_beside(
+    vehicle: Vehicle, frame: Mapping[str, np.ndarray], *, offset: float, heading_offset: float
+) -> np.ndarray:
+    """The state (n,) moving along a path where :meth:`paths.Path.frenet` gave ``frame`` (one arc
+    length's ``point``, ``T``, ``N`` (2,), m and unit, and ``kappa``, 1/m), shifted ``offset`` m along
+    ``N`` and turned ``heading_offset`` rad about its output point: :meth:`InitialCondition.resolve`
+    for frames looked up together (many starts: one vectorised look-up, not ~40 us each)."""
+    heading = math.atan2(frame["T"][1], frame["T"][0])
+    x = vehicle.state_on_path(frame["point"], heading, float(frame["kappa"]))
+    x[:2] += offset * np.asarray(frame["N"])  # shift the whole vehicle sideways
+    if heading_offset:
+        y = vehicle.output(x)
+        for i, state in enumerate(vehicle.spec.states):
+            if state.unit == "rad" and "heading" in state.description:
+                x[i] += heading_offset
+        # Turn the vehicle about its output point (a trailer's axle would otherwise swing by L dtheta).
+        x[:2] += y - vehicle.output(x)
+    return x
 
 
 #: Control steps from which ``SimulationOptions(compiled=None)`` takes the compiled loop: about

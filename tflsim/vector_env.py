@@ -29,14 +29,14 @@ from controllers.synthesis import abstract_law
 from models import PhysicsOptions, get_vehicle
 from paths import Path, get_path
 from paths.compiled import path_data
-from paths.projection import Projection
+from paths.projection import Projection, project_from
 from tflsim import compiled_loop as loop
 from tflsim.compiled_env import TIME_LIMIT
 from tflsim.compiled_loop import generated
 from tflsim.compiled_run import fleet_plant
 from tflsim.env import DEFAULT_PATHS, curvature_table
 from tflsim.env_batch import EnvBatch, EnvTask, ShardedStep
-from tflsim.simulation import InitialCondition
+from tflsim.simulation import InitialCondition, place_beside
 
 
 class PathFollowingVectorEnv(VectorEnv):
@@ -118,24 +118,32 @@ class PathFollowingVectorEnv(VectorEnv):
     def _draw(self, which: np.ndarray, options: dict[str, Any]) -> tuple[np.ndarray, list[Projection]]:
         """Starts for sub-environments ``which`` (k,): their states (k, n) and their output points'
         projections, by Newton from the foot each was placed beside (the cold search, ~0.15 ms a
-        vehicle here, where it fails; right after the placing, which looked the same arc length up)."""
+        vehicle here, where it fails). The path is looked up once for all of them: one at a time
+        had cost ~40 us a vehicle, most of a restart."""
         a = min(self.offset_range, self.path.tube_radius / 2)
+        low, high = [-a, -self.heading_range], [a, self.heading_range]
+        if self.path.closed and self.random_start:
+            low, high = [*low, 0.0], [*high, self.path.length]
+        # One (k, 2 or 3) draw: the numbers one draw per vehicle and quantity gives, in that order.
+        drawn = self.np_random.uniform(low, high, size=(len(which), len(low)))
+        starts = {"offset": drawn[:, 0], "heading_offset": drawn[:, 1]}
+        starts["s"] = drawn[:, 2] if drawn.shape[1] == 3 else np.zeros(len(which))
+        for key in starts.keys() & options.keys():
+            starts[key] = np.asarray(options[key], dtype=float)[which]
+        frames = self.path.frenet(starts["s"])
+        u, segments = self.path.u_of_s(starts["s"])
         states, projections = [], []
-        for i in which:
-            drawn = {
-                "offset": float(self.np_random.uniform(-a, a)),
-                "heading_offset": float(self.np_random.uniform(-self.heading_range, self.heading_range)),
-                "s": float(self.np_random.uniform(0.0, self.path.length))
-                if self.path.closed and self.random_start
-                else 0.0,
-            }
-            given = {
-                key: float(np.asarray(options[key])[i]) for key in ("s", "offset", "heading_offset") if key in options
-            }
-            start = InitialCondition(**{**drawn, **given})
-            x = start.resolve(self.vehicle, self.path)
+        for i in range(len(which)):
+            frame = {key: frames[key][i] for key in ("point", "T", "N", "kappa")}
+            x = place_beside(
+                self.vehicle,
+                frame,
+                offset=float(starts["offset"][i]),
+                heading_offset=float(starts["heading_offset"][i]),
+            )
+            y = self.vehicle.output(x)
             states.append(x)
-            projections.append(self.path.project(self.vehicle.output(x), near_s=start.s))
+            projections.append(project_from(self.path, float(y[0]), float(y[1]), float(u[i]), int(segments[i])))
         return np.array(states), projections
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -196,7 +204,7 @@ class PathFollowingVectorEnv(VectorEnv):
             if mine.any():
                 local = which[mine] - rows.start
                 batch.plant.fleet.set_states(batch.plant.data, x[mine], xdot[mine], local)
-                batch.start(local, x[mine], projections=[p for p, m in zip(projections, mine) if m])
+                batch.start(local, x[mine], projections=[p for p, m in zip(projections, mine) if m], drifts=xdot[mine])
 
     def _observations(self) -> np.ndarray:
         return self._shared["obs"][:, : self._task.observation_size].copy()
