@@ -10,9 +10,11 @@ import pytest
 
 import tflsim  # noqa: F401  (registers the ids)
 from models import PhysicsOptions
+from tflsim import compiled_loop as loop
+from tflsim.compiled_env import TIME_LIMIT
 from tflsim.env_batch import EnvBatch, ShardedStep
 from tflsim.simulation import InitialCondition
-from tflsim.vector_env import PathFollowingVectorEnv
+from tflsim.vector_env import PathFollowingVectorEnv, _outcome, _take_actions
 
 
 def make(count, **options):
@@ -221,3 +223,18 @@ def test_a_mujoco_warning_ends_only_its_sub_env_and_a_reset_starts_afresh():
     for _ in range(3):
         b = fresh.step(np.full((3, 1), 0.01))[0]
     np.testing.assert_array_equal(a, b)
+
+
+def test_a_steps_outcome_is_the_shared_arrays_read_as_gymnasium_wants():
+    code = np.arange(TIME_LIMIT + 1).repeat(3)  # every code the kernel gives
+    rng = np.random.default_rng(0)
+    reward, obs = rng.normal(size=len(code)), rng.normal(size=(len(code), 9))
+    observations, rewards, terminated, truncated = _outcome(code, reward, obs, 5)
+    assert np.array_equal(observations, obs[:, :5]) and np.array_equal(rewards, reward)
+    assert rewards is not reward and observations.flags.c_contiguous  # copies: the next step changes the shared
+    assert np.array_equal(truncated, (code == loop.FINISHED) | (code == TIME_LIMIT))
+    assert np.array_equal(terminated, (code != loop.RUNNING) & ~truncated)
+    u = np.zeros(len(code))
+    assert _take_actions(np.full(len(code), 0.5), u, code) == np.count_nonzero(code != loop.RUNNING)
+    assert np.all(u == 0.5)
+    assert _take_actions(np.r_[np.zeros(len(code) - 1), np.inf], u, code) == -1 and np.all(u == 0.5)

@@ -14,6 +14,7 @@ finished sub-environments reset on the next step (gymnasium's next-step autorese
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -21,6 +22,7 @@ from typing import Any
 
 import gymnasium as gym
 import mujoco
+import numba
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -163,18 +165,15 @@ class PathFollowingVectorEnv(VectorEnv):
         if self._batches is None:
             raise RuntimeError("call reset() before step()")
         u = np.asarray(actions, dtype=float).reshape(self.num_envs)
-        if not np.isfinite(u).all():
-            raise ValueError("actions must be finite numbers")
         shared = self._shared
-        restarting = np.flatnonzero(shared["code"] != loop.RUNNING)
-        shared["u"][:] = u
+        restarts = _take_actions(u, shared["u"], shared["code"])
+        if restarts < 0:
+            raise ValueError("actions must be finite numbers")
+        restarting = np.flatnonzero(shared["code"] != loop.RUNNING) if restarts else None
         self._advance()
-        if len(restarting):  # gymnasium's next-step autoreset: these start over instead
+        if restarting is not None:  # gymnasium's next-step autoreset: these start over instead
             self._start(*self._draw(restarting, {}), restarting)
-        code = shared["code"]
-        truncated = (code == loop.FINISHED) | (code == TIME_LIMIT)
-        terminated = (code != loop.RUNNING) & ~truncated
-        return self._observations(), shared["reward"].copy(), terminated, truncated, {}
+        return *_outcome(shared["code"], shared["reward"], shared["obs"], self._task.observation_size), {}
 
     def _start(self, x: np.ndarray, projections: list[Projection], which: np.ndarray) -> None:
         """Put vehicles ``which`` at states ``x`` (k, n), moving as the twin does, with their output
@@ -232,3 +231,36 @@ class PathFollowingVectorEnv(VectorEnv):
     def close_extras(self, **kwargs: Any) -> None:
         if self._pool is not None:
             self._pool.shutdown()
+
+
+# A step's array work around the compiled call, compiled too: as numpy calls, ~40 us a step at 1,000
+# vehicles (each ~4x its cost in a warm loop: the physics has just evicted numpy's code and data).
+@numba.njit(cache=True, nogil=True)
+def _take_actions(actions: np.ndarray, u: np.ndarray, code: np.ndarray) -> int:
+    """``actions`` (N,) into ``u`` (N,) if all are finite; returns how many sub-environments restart
+    this step (``code`` not running), or -1 (``u`` unchanged) for a non-finite action."""
+    for i in range(actions.shape[0]):
+        if not math.isfinite(actions[i]):
+            return -1
+    restarts = 0
+    for i in range(actions.shape[0]):
+        u[i] = actions[i]
+        restarts += code[i] != loop.RUNNING
+    return restarts
+
+
+@numba.njit(cache=True, nogil=True)
+def _outcome(
+    code: np.ndarray, reward: np.ndarray, obs: np.ndarray, size: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A step's (observations (N, size), rewards, terminated, truncated), fresh arrays, from the
+    shared ``code`` (N,), ``reward`` (N,) and ``obs`` (N, >= size)."""
+    count = code.shape[0]
+    observations, rewards = np.empty((count, size)), reward.copy()
+    terminated, truncated = np.empty(count, dtype=np.bool_), np.empty(count, dtype=np.bool_)
+    for i in range(count):
+        for j in range(size):
+            observations[i, j] = obs[i, j]
+        ended = code[i] == loop.FINISHED or code[i] == TIME_LIMIT
+        truncated[i], terminated[i] = ended, code[i] != loop.RUNNING and not ended
+    return observations, rewards, terminated, truncated
