@@ -197,6 +197,15 @@ def _lambdified(spec: VehicleSpec) -> Callable[..., Any]:
 
 
 @functools.cache
+def _lambdified_elements(spec: VehicleSpec) -> Callable[..., Any]:
+    """f and h element by element (lists, not matrices), for state arrays: an element that does not
+    depend on the state comes back as one number, which the caller broadcasts."""
+    sym = spec.symbolic()
+    args = (list(sym.x), list(sym.params.values()))
+    return sp.lambdify(args, [list(sym.f), list(sym.h)], modules="numpy", cse=True)
+
+
+@functools.cache
 def _lambdified_output_velocity(spec: VehicleSpec) -> Callable[..., Any]:
     sym = spec.symbolic()
     jacobian = sym.h.jacobian(sym.x)
@@ -276,6 +285,22 @@ class Vehicle:
             np.asarray(g, dtype=float).reshape(-1),
             np.asarray(h, dtype=float).reshape(-1),
         )
+
+    def drifts_and_outputs(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``f(x)`` and ``h(x)`` at many states at once (a batch of starts: ~10 us a state one by one).
+
+        Args:
+          x: states, shape (k, n).
+
+        Returns:
+          f(x), shape (k, n) (the motion at zero input), and h(x), shape (k, 2), metres.
+        """
+        x = np.asarray(x, dtype=float)
+        count = x.shape[0]
+        f, h = _lambdified_elements(self.spec)(list(x.T), list(self.params.values()))
+        columns = [np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in (*f, *h)]
+        table = np.stack(columns, axis=1) if columns else np.zeros((count, 0))
+        return table[:, : self.n], table[:, self.n :]
 
     def xdot(self, x: np.ndarray, u: float) -> np.ndarray:
         """``f(x) + g(x) u``, shape (n,)."""

@@ -1,5 +1,7 @@
 """The symbolic twins are the thesis's equations (with its misprints corrected and shown to be misprints)."""
 
+import numpy as np
+import pytest
 import sympy as sp
 
 from models import get_vehicle
@@ -185,3 +187,18 @@ def test_trailer_lf_h0_has_a_factor_v_the_printed_h1_omits():
     c = sp.cos(x3 - x4)
     printed_lglf = v * (sp.cos(x3) - s * sp.sin(x3) - c * sp.cos(x4) + c * s * sp.sin(x4))
     assert sp.simplify(lie(lie(H0, sym.f, sym.x), sym.g, sym.x) - printed_lglf) == 0
+
+
+@pytest.mark.parametrize("name", ["unicycle", "car", "hovercraft", "trailer"])
+def test_drifts_and_outputs_of_many_states_are_each_states(name):
+    # The batch form (a vector env's restarts) against the one-state forms, at random states;
+    # the unicycle's f has state-free entries, which come back as one number to broadcast.
+    vehicle = get_vehicle(name)
+    states = np.random.default_rng(4).normal(size=(9, vehicle.n)) * 3.0
+    drifts, outputs = vehicle.drifts_and_outputs(states)
+    assert drifts.shape == (9, vehicle.n) and outputs.shape == (9, 2)
+    for x, f, y in zip(states, drifts, outputs):
+        assert np.allclose(f, vehicle.fgh(x)[0], rtol=1e-14, atol=1e-14)
+        assert np.allclose(y, vehicle.output(x), rtol=1e-14, atol=1e-14)
+    one_drift, one_output = vehicle.drifts_and_outputs(states[:1])
+    assert one_drift.shape == (1, vehicle.n) and one_output.shape == (1, 2)

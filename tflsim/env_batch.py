@@ -145,19 +145,21 @@ class EnvBatch:
         *,
         projections: list[Projection] | None = None,
         drifts: np.ndarray | None = None,
+        outputs: np.ndarray | None = None,
     ) -> None:
         """Start vehicles ``which`` (k,) at states ``x`` (k, n), already placed in the model, with
         their output points' projections (cold ones when not given); fills their observations.
 
         Args:
-          drifts: (k, n) ``f(x)`` of the twin at those states (their motion at zero input), where the
-            caller has them (placing them needed them); else computed here.
+          drifts, outputs: (k, n) ``f(x)`` (their motion at zero input) and (k, 2) ``h(x)`` of the twin
+            at those states, where the caller has them (placing them needed them); else computed here.
 
         Raises:
           ValueError: a start outside the path's tube.
         """
         task = self.task
-        outputs = np.array([task.vehicle.output(xi) for xi in x]).reshape(-1, 2)
+        if outputs is None:
+            outputs = np.array([task.vehicle.output(xi) for xi in x]).reshape(-1, 2)
         if projections is None:
             projections = [cold_project(task.path, float(y[0]), float(y[1])) for y in outputs]
         if any(abs(p.distance) >= task.path.tube_radius for p in projections):  # before changing anything

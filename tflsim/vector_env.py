@@ -18,7 +18,7 @@ import math
 import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import mujoco
@@ -39,6 +39,18 @@ from tflsim.compiled_run import fleet_plant
 from tflsim.env import DEFAULT_PATHS, curvature_table
 from tflsim.env_batch import EnvBatch, EnvTask, ShardedStep
 from tflsim.simulation import InitialCondition, place_beside
+
+_FRAME = ("point", "T", "N", "kappa")  # what place_beside reads of Path.frenet's
+
+
+class _Starts(NamedTuple):
+    """Starts of k vehicles: states (k, n), their motion at zero input f(x) (k, n), output points
+    (k, 2), m, and those points' projections (k)."""
+
+    states: np.ndarray
+    drifts: np.ndarray
+    outputs: np.ndarray
+    projections: list[Projection]
 
 
 class PathFollowingVectorEnv(VectorEnv):
@@ -117,11 +129,11 @@ class PathFollowingVectorEnv(VectorEnv):
         self._pool: ThreadPoolExecutor | None = None  # else on Python threads (see _advance)
         self._pool_pid = 0  # the process whose threads the pool has
 
-    def _draw(self, which: np.ndarray, options: dict[str, Any]) -> tuple[np.ndarray, list[Projection]]:
-        """Starts for sub-environments ``which`` (k,): their states (k, n) and their output points'
-        projections, by Newton from the foot each was placed beside (the cold search, ~0.15 ms a
-        vehicle here, where it fails). The path is looked up once for all of them: one at a time
-        had cost ~40 us a vehicle, most of a restart."""
+    def _draw(self, which: np.ndarray, options: dict[str, Any]) -> _Starts:
+        """Starts for sub-environments ``which`` (k,), their output points projected by Newton from
+        the foot each was placed beside (the cold search, ~0.15 ms a vehicle here, where it fails).
+        The path is looked up, and the twin evaluated, once for all of them: one at a time had cost
+        ~50 us a vehicle, most of a restart."""
         a = min(self.offset_range, self.path.tube_radius / 2)
         low, high = [-a, -self.heading_range], [a, self.heading_range]
         if self.path.closed and self.random_start:
@@ -134,19 +146,18 @@ class PathFollowingVectorEnv(VectorEnv):
             starts[key] = np.asarray(options[key], dtype=float)[which]
         frames = self.path.frenet(starts["s"])
         u, segments = self.path.u_of_s(starts["s"])
-        states, projections = [], []
-        for i in range(len(which)):
-            frame = {key: frames[key][i] for key in ("point", "T", "N", "kappa")}
-            x = place_beside(
-                self.vehicle,
-                frame,
-                offset=float(starts["offset"][i]),
-                heading_offset=float(starts["heading_offset"][i]),
-            )
-            y = self.vehicle.output(x)
-            states.append(x)
-            projections.append(project_from(self.path, float(y[0]), float(y[1]), float(u[i]), int(segments[i])))
-        return np.array(states), projections
+        offsets, headings = starts["offset"].tolist(), starts["heading_offset"].tolist()
+        placed = [
+            place_beside(self.vehicle, {key: frames[key][i] for key in _FRAME}, offset=offset, heading_offset=heading)
+            for i, (offset, heading) in enumerate(zip(offsets, headings))
+        ]
+        states = np.array(placed).reshape(len(which), self.vehicle.n)
+        drifts, outputs = self.vehicle.drifts_and_outputs(states)
+        projections = [
+            project_from(self.path, float(y[0]), float(y[1]), float(u_i), int(segment))
+            for y, u_i, segment in zip(outputs, u, segments)
+        ]
+        return _Starts(states, drifts, outputs, projections)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset every sub-environment; ``options`` may give ``s``, ``offset``, ``heading_offset`` as (N,)."""
@@ -158,7 +169,7 @@ class PathFollowingVectorEnv(VectorEnv):
         which = np.arange(self.num_envs)
         for _, batch in self._batches or ():  # the same seed, the same episodes: MuJoCo's data afresh too
             mujoco.mj_resetData(batch.plant.model, batch.plant.data)
-        self._start(*self._draw(which, options), which)
+        self._start(self._draw(which, options), which)
         return self._observations(), {}
 
     def step(self, actions: np.ndarray):
@@ -172,12 +183,11 @@ class PathFollowingVectorEnv(VectorEnv):
         restarting = np.flatnonzero(shared["code"] != loop.RUNNING) if restarts else None
         self._advance()
         if restarting is not None:  # gymnasium's next-step autoreset: these start over instead
-            self._start(*self._draw(restarting, {}), restarting)
+            self._start(self._draw(restarting, {}), restarting)
         return *_outcome(shared["code"], shared["reward"], shared["obs"], self._task.observation_size), {}
 
-    def _start(self, x: np.ndarray, projections: list[Projection], which: np.ndarray) -> None:
-        """Put vehicles ``which`` at states ``x`` (k, n), moving as the twin does, with their output
-        points' ``projections`` (k) (:meth:`_draw`'s).
+    def _start(self, starts: _Starts, which: np.ndarray) -> None:
+        """Put vehicles ``which`` (k,) at :meth:`_draw`'s ``starts``, moving as the twin does at zero input.
 
         Raises:
           ValueError: a start outside the path's tube.
@@ -192,18 +202,19 @@ class PathFollowingVectorEnv(VectorEnv):
             self._batches = []
             for p in parts:
                 rows = slice(int(p[0]), int(p[-1]) + 1)
-                plant = fleet_plant(self.vehicle, np.repeat(x[:1], len(p), axis=0), self._physics)
+                plant = fleet_plant(self.vehicle, np.repeat(starts.states[:1], len(p), axis=0), self._physics)
                 shared = {name: array[rows] for name, array in self._shared.items()}
                 self._batches.append((rows, EnvBatch(self._task, plant, shared=shared)))
             if len(self._batches) > 1:
                 self._sharded = ShardedStep([batch for _, batch in self._batches])
-        xdot = np.array([self.vehicle.xdot(xi, 0.0) for xi in x])
+        x, drifts = starts.states, starts.drifts
         for rows, batch in self._batches:
             mine = (which >= rows.start) & (which < rows.stop)
             if mine.any():
                 local = which[mine] - rows.start
-                batch.plant.fleet.set_states(batch.plant.data, x[mine], xdot[mine], local)
-                batch.start(local, x[mine], projections=[p for p, m in zip(projections, mine) if m], drifts=xdot[mine])
+                batch.plant.fleet.set_states(batch.plant.data, x[mine], drifts[mine], local)
+                projections = [p for p, m in zip(starts.projections, mine) if m]
+                batch.start(local, x[mine], projections=projections, drifts=drifts[mine], outputs=starts.outputs[mine])
 
     def _observations(self) -> np.ndarray:
         return self._shared["obs"][:, : self._task.observation_size].copy()
