@@ -296,6 +296,8 @@ class Vehicle:
           f(x), shape (k, n) (the motion at zero input), and h(x), shape (k, 2), metres.
         """
         x = np.asarray(x, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.n:
+            raise ValueError(f"states must be (k, {self.n}): one row per state, got shape {x.shape}")
         count = x.shape[0]
         f, h = _lambdified_elements(self.spec)(list(x.T), list(self.params.values()))
         columns = [np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in (*f, *h)]

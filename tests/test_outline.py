@@ -41,3 +41,9 @@ def test_outlines_are_the_closed_convex_hull_of_each_geom_at_every_state(name):
             for p in points:
                 cross = edges[:, 0] * (p[1] - polygon[:-1, 1]) - edges[:, 1] * (p[0] - polygon[:-1, 0])
                 assert np.all(cross / lengths >= -1e-6)
+
+
+def test_one_state_not_in_a_table_is_refused():
+    physics = VehiclePhysics.build(get_vehicle("car"))
+    with pytest.raises(ValueError, match=r"states must be \(k, n\)"):
+        vehicle_outlines(physics, np.zeros(4))

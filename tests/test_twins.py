@@ -202,3 +202,5 @@ def test_drifts_and_outputs_of_many_states_are_each_states(name):
         assert np.allclose(y, vehicle.output(x), rtol=1e-14, atol=1e-14)
     one_drift, one_output = vehicle.drifts_and_outputs(states[:1])
     assert one_drift.shape == (1, vehicle.n) and one_output.shape == (1, 2)
+    with pytest.raises(ValueError, match=r"states must be \(k, "):
+        vehicle.drifts_and_outputs(states[0])

@@ -118,6 +118,11 @@ def test_bad_input_is_refused():
         envs.step(np.array([[np.nan], [0.0]]))
     with pytest.raises(ValueError, match="unknown"):
         envs.reset(options={"speed": [1, 2]})
+    with pytest.raises(ValueError, match="'offset' needs 2 numbers, one per sub-environment"):
+        envs.reset(options={"offset": [0.1, 0.2, 0.3]})
+    column, _ = envs.reset(seed=1, options={"offset": np.array([[0.1], [-0.2]])})  # (N, 1) is N numbers
+    flat, _ = envs.reset(seed=1, options={"offset": np.array([0.1, -0.2])})
+    assert np.array_equal(column, flat)
 
 
 @pytest.fixture(params=["numba threads", "python threads"])
@@ -229,12 +234,13 @@ def test_a_steps_outcome_is_the_shared_arrays_read_as_gymnasium_wants():
     code = np.arange(TIME_LIMIT + 1).repeat(3)  # every code the kernel gives
     rng = np.random.default_rng(0)
     reward, obs = rng.normal(size=len(code)), rng.normal(size=(len(code), 9))
-    observations, rewards, terminated, truncated = _outcome(code, reward, obs, 5)
+    ends = (loop.RUNNING, loop.FINISHED, TIME_LIMIT)
+    observations, rewards, terminated, truncated = _outcome(code, reward, obs, 5, ends)
     assert np.array_equal(observations, obs[:, :5]) and np.array_equal(rewards, reward)
     assert rewards is not reward and observations.flags.c_contiguous  # copies: the next step changes the shared
     assert np.array_equal(truncated, (code == loop.FINISHED) | (code == TIME_LIMIT))
     assert np.array_equal(terminated, (code != loop.RUNNING) & ~truncated)
     u = np.zeros(len(code))
-    assert _take_actions(np.full(len(code), 0.5), u, code) == np.count_nonzero(code != loop.RUNNING)
+    assert _take_actions(np.full(len(code), 0.5), u, code, loop.RUNNING) == np.count_nonzero(code != loop.RUNNING)
     assert np.all(u == 0.5)
-    assert _take_actions(np.r_[np.zeros(len(code) - 1), np.inf], u, code) == -1 and np.all(u == 0.5)
+    assert _take_actions(np.r_[np.zeros(len(code) - 1), np.inf], u, code, loop.RUNNING) == -1 and np.all(u == 0.5)

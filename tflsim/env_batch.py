@@ -165,7 +165,7 @@ class EnvBatch:
         if any(abs(p.distance) >= task.path.tube_radius for p in projections):  # before changing anything
             raise ValueError("a start is outside the path's tube; start closer")
         if drifts is None:
-            drifts = np.array([task.vehicle.fgh(xi)[0] for xi in x]).reshape(len(x), -1)
+            drifts = np.array([task.vehicle.fgh(xi)[0] for xi in x]).reshape(len(x), task.vehicle.n)
         self.x[which], self.y[which] = x, outputs
         self.u_path[which] = [p.u for p in projections]
         self.seg[which] = [p.segment for p in projections]

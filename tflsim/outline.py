@@ -63,12 +63,15 @@ def vehicle_outlines(physics: VehiclePhysics, states: np.ndarray) -> list[np.nda
       One array per geom, shape (k, m_g + 1, 2), m: the outline's vertices with the
       first repeated at the end (a closed strip) at each of the k states.
     """
+    states = np.asarray(states, dtype=float)
+    if states.ndim != 2:
+        raise ValueError(f"states must be (k, n): one row per state, got shape {states.shape}")
     model, state_map = physics.model, physics.state_map
     geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] != 0]
     data = mujoco.MjData(model)
     # Joint positions of every state in one product; the loop then only places and moves (~3 us a
     # state, against ~20 through StateMap.write, which also sets velocities kinematics ignores).
-    joints = np.asarray(states, dtype=float) @ state_map.joint_of_state.T
+    joints = states @ state_map.joint_of_state.T
     positions = np.empty((len(joints), model.ngeom, 3))
     frames = np.empty((len(joints), model.ngeom, 9))
     for k, q in enumerate(joints):

@@ -235,7 +235,9 @@ class RecordingWriter:
             rr.send_columns(
                 f"world/trail/{self._segment}",
                 indexes=[rr.TimeColumn(TIMELINE, duration=[t for t, _ in self._trail[start:stop]])],
-                columns=rr.LineStrips3D.columns(strips=_strips(pieces)).partition(lengths=np.ones(len(pieces))),
+                columns=rr.LineStrips3D.columns(strips=_strips(pieces)).partition(
+                    lengths=np.ones(len(pieces), dtype=np.int32)
+                ),
                 recording=rec,
             )
             self._segment += 1

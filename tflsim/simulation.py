@@ -25,7 +25,7 @@ from tflsim.rollout import Rollout
 from tflsim.scenarios import get_scenario
 from tflsim.simulation_compiled import compiled_loop_applies
 
-__all__ = ["InitialCondition", "Result", "SimulationOptions", "simulate"]
+__all__ = ["InitialCondition", "Result", "SimulationOptions", "place_beside", "simulate"]
 
 
 @dataclass(frozen=True)

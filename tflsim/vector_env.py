@@ -132,8 +132,9 @@ class PathFollowingVectorEnv(VectorEnv):
     def _draw(self, which: np.ndarray, options: dict[str, Any]) -> _Starts:
         """Starts for sub-environments ``which`` (k,), their output points projected by Newton from
         the foot each was placed beside (the cold search, ~0.15 ms a vehicle here, where it fails).
-        The path is looked up, and the twin evaluated, once for all of them: one at a time had cost
-        ~50 us a vehicle, most of a restart."""
+        The path's frames and the twin's drifts and output points are evaluated for all of them in
+        vectorised calls (one vehicle at a time they had cost ~50 us a vehicle, most of a restart);
+        only the placing and the projection go vehicle by vehicle."""
         a = min(self.offset_range, self.path.tube_radius / 2)
         low, high = [-a, -self.heading_range], [a, self.heading_range]
         if self.path.closed and self.random_start:
@@ -143,7 +144,13 @@ class PathFollowingVectorEnv(VectorEnv):
         starts = {"offset": drawn[:, 0], "heading_offset": drawn[:, 1]}
         starts["s"] = drawn[:, 2] if drawn.shape[1] == 3 else np.zeros(len(which))
         for key in starts.keys() & options.keys():
-            starts[key] = np.asarray(options[key], dtype=float)[which]
+            given = np.asarray(options[key], dtype=float)
+            if given.size != self.num_envs:
+                raise ValueError(
+                    f"reset option {key!r} needs {self.num_envs} numbers, one per sub-environment, "
+                    f"got shape {given.shape}"
+                )
+            starts[key] = given.reshape(-1)[which]
         frames = self.path.frenet(starts["s"])
         u, segments = self.path.u_of_s(starts["s"])
         offsets, headings = starts["offset"].tolist(), starts["heading_offset"].tolist()
@@ -177,14 +184,15 @@ class PathFollowingVectorEnv(VectorEnv):
             raise RuntimeError("call reset() before step()")
         u = np.asarray(actions, dtype=float).reshape(self.num_envs)
         shared = self._shared
-        restarts = _take_actions(u, shared["u"], shared["code"])
+        restarts = _take_actions(u, shared["u"], shared["code"], loop.RUNNING)
         if restarts < 0:
             raise ValueError("actions must be finite numbers")
         restarting = np.flatnonzero(shared["code"] != loop.RUNNING) if restarts else None
         self._advance()
         if restarting is not None:  # gymnasium's next-step autoreset: these start over instead
             self._start(self._draw(restarting, {}), restarting)
-        return *_outcome(shared["code"], shared["reward"], shared["obs"], self._task.observation_size), {}
+        ends = (loop.RUNNING, loop.FINISHED, TIME_LIMIT)
+        return *_outcome(shared["code"], shared["reward"], shared["obs"], self._task.observation_size, ends), {}
 
     def _start(self, starts: _Starts, which: np.ndarray) -> None:
         """Put vehicles ``which`` (k,) at :meth:`_draw`'s ``starts``, moving as the twin does at zero input.
@@ -246,32 +254,35 @@ class PathFollowingVectorEnv(VectorEnv):
 
 # A step's array work around the compiled call, compiled too: as numpy calls, ~40 us a step at 1,000
 # vehicles (each ~4x its cost in a warm loop: the physics has just evicted numpy's code and data).
+# The codes are arguments: numba's cache would keep constants of other files after they changed.
 @numba.njit(cache=True, nogil=True)
-def _take_actions(actions: np.ndarray, u: np.ndarray, code: np.ndarray) -> int:
+def _take_actions(actions: np.ndarray, u: np.ndarray, code: np.ndarray, running: int) -> int:
     """``actions`` (N,) into ``u`` (N,) if all are finite; returns how many sub-environments restart
-    this step (``code`` not running), or -1 (``u`` unchanged) for a non-finite action."""
+    this step (``code`` not ``running``), or -1 (``u`` unchanged) for a non-finite action."""
     for i in range(actions.shape[0]):
         if not math.isfinite(actions[i]):
             return -1
     restarts = 0
     for i in range(actions.shape[0]):
         u[i] = actions[i]
-        restarts += code[i] != loop.RUNNING
+        restarts += code[i] != running
     return restarts
 
 
 @numba.njit(cache=True, nogil=True)
 def _outcome(
-    code: np.ndarray, reward: np.ndarray, obs: np.ndarray, size: int
+    code: np.ndarray, reward: np.ndarray, obs: np.ndarray, size: int, ends: tuple[int, int, int]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """A step's (observations (N, size), rewards, terminated, truncated), fresh arrays, from the
-    shared ``code`` (N,), ``reward`` (N,) and ``obs`` (N, >= size)."""
+    shared ``code`` (N,), ``reward`` (N,) and ``obs`` (N, >= size); ``ends``: the codes of a
+    running sub-environment and of the two truncations (the path done, the time limit)."""
+    running, finished, time_limit = ends
     count = code.shape[0]
     observations, rewards = np.empty((count, size)), reward.copy()
     terminated, truncated = np.empty(count, dtype=np.bool_), np.empty(count, dtype=np.bool_)
     for i in range(count):
         for j in range(size):
             observations[i, j] = obs[i, j]
-        ended = code[i] == loop.FINISHED or code[i] == TIME_LIMIT
-        truncated[i], terminated[i] = ended, code[i] != loop.RUNNING and not ended
+        ended = code[i] == finished or code[i] == time_limit
+        truncated[i], terminated[i] = ended, code[i] != running and not ended
     return observations, rewards, terminated, truncated
