@@ -134,7 +134,9 @@ class PathFollowingVectorEnv(VectorEnv):
         the foot each was placed beside (the cold search, ~0.15 ms a vehicle here, where it fails).
         The path's frames and the twin's drifts and output points are evaluated for all of them in
         vectorised calls (one vehicle at a time they had cost ~50 us a vehicle, most of a restart);
-        only the placing and the projection go vehicle by vehicle."""
+        only the placing and the projection go vehicle by vehicle. (The vectorised arc-length
+        inversion agrees with the one-point one of :meth:`InitialCondition.resolve` to ~1e-12 m
+        on spline paths, not bit for bit.)"""
         a = min(self.offset_range, self.path.tube_radius / 2)
         low, high = [-a, -self.heading_range], [a, self.heading_range]
         if self.path.closed and self.random_start:
