@@ -301,7 +301,7 @@ class Vehicle:
         count = x.shape[0]
         f, h = _lambdified_elements(self.spec)(list(x.T), list(self.params.values()))
         columns = [np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in (*f, *h)]
-        table = np.stack(columns, axis=1) if columns else np.zeros((count, 0))
+        table = np.stack(columns, axis=1)
         return table[:, : self.n], table[:, self.n :]
 
     def xdot(self, x: np.ndarray, u: float) -> np.ndarray:

@@ -158,14 +158,12 @@ class EnvBatch:
           ValueError: a start outside the path's tube.
         """
         task = self.task
-        if outputs is None:
-            outputs = np.array([task.vehicle.output(xi) for xi in x]).reshape(-1, 2)
+        if drifts is None or outputs is None:
+            drifts, outputs = task.vehicle.drifts_and_outputs(x)
         if projections is None:
             projections = [cold_project(task.path, float(y[0]), float(y[1])) for y in outputs]
         if any(abs(p.distance) >= task.path.tube_radius for p in projections):  # before changing anything
             raise ValueError("a start is outside the path's tube; start closer")
-        if drifts is None:
-            drifts = np.array([task.vehicle.fgh(xi)[0] for xi in x]).reshape(len(x), task.vehicle.n)
         self.x[which], self.y[which] = x, outputs
         self.u_path[which] = [p.u for p in projections]
         self.seg[which] = [p.segment for p in projections]
