@@ -25,6 +25,10 @@ from paths.frenet import arc_length_derivatives, frenet
 from paths.implicit import Implicit, distance_jet
 from paths.projection import Projection
 
+#: Up to this many values, the vectorised look-ups go value by value in Python floats (the same
+#: numbers as one value's): numpy costs ~1 us an operation whatever the size, and an arc-length
+#: inversion takes ~250 of them, against ~9 us a value by the one-value route.
+FEW_VALUES = 16
 _GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(10)
 _CHEB_POINTS = 16
 _CHEB_NODES = np.cos(np.pi * (np.arange(_CHEB_POINTS) + 0.5) / _CHEB_POINTS)
@@ -203,6 +207,10 @@ class Path:
         if s.ndim == 0:  # one value: Python floats, no array overhead (a controller's query)
             u, seg = self._u_at(float(s))
             return np.array(u), np.array(seg)
+        if s.size <= FEW_VALUES:  # the one-value route each: the same numbers, in ~9 us a value
+            found = [self._u_at_uncached(value) for value in s.reshape(-1).tolist()]
+            u = np.array([f[0] for f in found], dtype=float).reshape(s.shape)
+            return u, np.array([f[1] for f in found], dtype=np.int64).reshape(s.shape)
         s = np.mod(s, self.length) if self.closed else np.clip(s, 0.0, self.length)
         j = np.clip(np.searchsorted(self._table_s, s, side="right") - 1, 0, len(self._table_seg) - 1)
         start, stop = self._table_u[j], self._table_u[j + 1]
@@ -274,10 +282,11 @@ class Path:
 
     def frenet(self, s: np.ndarray) -> dict[str, np.ndarray]:
         """Tangent ``T``, left normal ``N``, ``kappa``, ``dkappa``, ``d2kappa`` at arc lengths ``s``,
-        and the ``point`` there (..., 2), m (:meth:`position`'s, without a second look-up)."""
+        the ``point`` there (..., 2), m (:meth:`position`'s, without a second look-up), and its
+        parameter ``u`` and ``segment`` (:meth:`u_of_s`'s)."""
         u, seg = self.u_of_s(s)
         derivs = self._derivs(u, seg, 4)
-        return {**frenet(derivs), "point": derivs[..., 0, :]}
+        return {**frenet(derivs), "point": derivs[..., 0, :], "u": u, "segment": seg}
 
     def curvature(self, s: np.ndarray) -> np.ndarray:
         """Signed curvature (1/m, positive turning left) at arc lengths ``s``."""

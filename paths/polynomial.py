@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import BSpline, PPoly
 
-from paths.path import Path
+from paths.path import FEW_VALUES, Path
 
 
 class PolynomialPath(Path):
@@ -43,6 +43,10 @@ class PolynomialPath(Path):
         segment = np.asarray(segment)
         if u.ndim == 0 and segment.ndim == 0:  # one point (a start): Python floats, ~8 us against ~70
             return np.array(self._derivs_at(float(u), int(segment), order))
+        if u.size <= FEW_VALUES and u.shape == segment.shape:  # a few starts: the same, point by point
+            pairs = zip(u.reshape(-1).tolist(), segment.reshape(-1).tolist())
+            points = [self._derivs_at(a, b, order) for a, b in pairs]
+            return np.array(points, dtype=float).reshape(*u.shape, order + 1, 2)
         t = (u - self.breaks[segment])[..., None]
         out = np.empty((*u.shape, order + 1, 2))
         for m in range(order + 1):

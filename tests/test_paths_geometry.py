@@ -49,6 +49,27 @@ def test_remembered_arc_length_look_up_is_the_fresh_one():
         assert (float(u), int(seg)) == path._u_at_uncached(s)
 
 
+@pytest.mark.parametrize("name", ["indy", "indy-graph", "sine"])
+def test_few_arc_lengths_take_the_one_value_route_and_agree_with_many(name):
+    """A vector env restarts a car or two at a time: up to FEW_VALUES arc lengths go value by value
+    (the one-value route's numbers exactly); many go vectorised, to ~1e-12 of the same."""
+    from paths.path import FEW_VALUES
+
+    path = get_path(name)
+    s = np.random.default_rng(3).uniform(-0.5 * path.length, 1.5 * path.length, 4 * FEW_VALUES)
+    few = s[:FEW_VALUES].reshape(2, -1)  # any shape comes back in that shape
+    u, seg = path.u_of_s(few)
+    assert u.shape == seg.shape == few.shape and seg.dtype.kind == "i"
+    assert [(a, b) for a, b in zip(u.ravel().tolist(), seg.ravel().tolist())] == [
+        path._u_at_uncached(v) for v in few.ravel().tolist()
+    ]
+    u_many, seg_many = path.u_of_s(s)  # vectorised: more than FEW_VALUES
+    assert np.array_equal(seg_many[:FEW_VALUES], seg.ravel())
+    assert np.allclose(u_many[:FEW_VALUES], u.ravel(), rtol=0.0, atol=1e-12 * max(1.0, path.period))
+    frame = path.frenet(few)  # the parameter it used comes with the frame
+    assert np.array_equal(frame["u"], u) and np.array_equal(frame["segment"], seg)
+
+
 @pytest.mark.parametrize("name", ["indy", "ontario", "sine"])
 def test_curvature_derivatives_match_finite_differences(name):
     path = get_path(name)

@@ -154,7 +154,7 @@ class PathFollowingVectorEnv(VectorEnv):
                 )
             starts[key] = given.reshape(-1)[which]
         frames = self.path.frenet(starts["s"])
-        u, segments = self.path.u_of_s(starts["s"])
+        u, segments = frames["u"], frames["segment"]
         offsets, headings = starts["offset"].tolist(), starts["heading_offset"].tolist()
         placed = [
             place_beside(self.vehicle, {key: frames[key][i] for key in _FRAME}, offset=offset, heading_offset=heading)
