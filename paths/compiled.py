@@ -3,9 +3,10 @@
 :func:`path_data` packs a path into arrays; the ``@njit`` functions here give the numbers of
 the scalar fast paths of :mod:`paths.projection` and :meth:`Path.jet` (Newton from the
 previous foot point, whose very function is compiled here; the Frenet data at the foot;
-the arc length), so a compiled closed loop gets the numbers the Python loop gets. The cold search (a
-KD-tree) stays in Python: a compiled loop hands the rare query whose warm start fails
-back to :func:`paths.projection.cold_project`.
+the arc length), so a compiled closed loop gets the numbers the Python loop gets. The cold search
+too (:func:`cold_project`, its samples searched one by one instead of by a KD-tree); only the
+rare query whose refinement needs scipy's derivative-free search goes back to
+:func:`paths.projection.cold_project`.
 
 Supported: piecewise polynomials (every spline, graph spline and line), circles and the
 sinusoid; :func:`path_data` names the fix for any other kind.
@@ -38,7 +39,9 @@ class PathData(NamedTuple):
       table_u, table_s: (k + 1,) the arc-length table's parameters and arc lengths (m).
       cheb: (k, m) Chebyshev series of s on each table interval.
       segment_table: (segments + 1,) the table interval each segment starts in (a start for the search).
-      closed: 1 for a loop. period: of ``u``. length: m. tube_radius: m.
+      sample_u, sample_xy: (k,) and (k, 2) the cold search's samples (:attr:`Path._samples`), m.
+      closed: 1 for a loop. period: of ``u``. length: m. tube_radius: m. max_spacing: between
+        neighbouring samples, m.
     """
 
     kind: int
@@ -49,10 +52,13 @@ class PathData(NamedTuple):
     table_s: np.ndarray
     cheb: np.ndarray
     segment_table: np.ndarray
+    sample_u: np.ndarray
+    sample_xy: np.ndarray
     closed: int
     period: float
     length: float
     tube_radius: float
+    max_spacing: float
 
 
 def path_data(path: Path) -> PathData:
@@ -83,10 +89,13 @@ def path_data(path: Path) -> PathData:
         np.ascontiguousarray(path._table_s),
         np.ascontiguousarray(path._cheb),
         np.searchsorted(path._table_u, path.breaks).astype(np.int64),
+        np.ascontiguousarray(path._samples.u, dtype=float),
+        np.ascontiguousarray(path._samples.xy, dtype=float),
         int(path.closed),
         float(path.period),
         float(path.length),
         float(path.tube_radius),
+        float(path._samples.max_spacing),
     )
 
 
@@ -158,6 +167,79 @@ _newton_steps = numba.njit(nogil=True, cache=True, inline="always")(projection.n
 _beyond = numba.njit(nogil=True, cache=True, inline="always")(projection.beyond)
 _signed_distance = numba.njit(nogil=True, cache=True, inline="always")(projection.signed_distance)
 travelled = numba.njit(nogil=True, cache=True, inline="always")(projection.travelled)
+_bracketed_steps = numba.njit(nogil=True, cache=True, inline="always")(projection.bracketed_steps)
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def segment_of(breaks, u):
+    """The segment holding ``u``: ``bisect_right(breaks, u) - 1``, clamped to the segments."""
+    lo, hi = 0, len(breaks)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if u < breaks[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return min(max(lo - 1, 0), len(breaks) - 2)
+
+
+@numba.njit(nogil=True, cache=True)
+def eval2_at(p, u):
+    """:meth:`Path._eval2_at`: :func:`eval2` at any ``u`` (wrapped on a loop), finding its segment."""
+    if p.closed:
+        u = p.breaks[0] + (u - p.breaks[0]) % p.period
+    return eval2(p, u, segment_of(p.breaks, u))
+
+
+@numba.njit(nogil=True, cache=True)
+def cold_project(p, y1, y2):
+    """:func:`paths.projection.cold_project` (the same numbers): (u, segment, signed distance,
+    at_end, found). The samples near ``(y1, y2)`` are found by looking at each (a few thousand
+    on the named paths, a few us) where Python asks a KD-tree. Not found (nothing changed) where a
+    start's refinement needs the derivative-free search: rare; the caller runs the Python one."""
+    xy, sample_u = p.sample_xy, p.sample_u
+    count = xy.shape[0]
+    nearest2 = math.inf
+    for k in range(count):
+        ex, ey = xy[k, 0] - y1, xy[k, 1] - y2
+        nearest2 = min(nearest2, ex * ex + ey * ey)
+    radius = math.sqrt(nearest2) + p.max_spacing + 1e-9
+    within = radius * radius
+    best_u, best2, started = 0.0, math.inf, False
+    k = 0
+    while k < count:  # runs of consecutive samples within the radius: the branches near y
+        if (xy[k, 0] - y1) ** 2 + (xy[k, 1] - y2) ** 2 > within:
+            k += 1
+            continue
+        last = k
+        while last + 1 < count and (xy[last + 1, 0] - y1) ** 2 + (xy[last + 1, 1] - y2) ** 2 <= within:
+            last += 1
+        for i in range(k, last + 1):  # every local minimum of the sampled distance in the run
+            d2 = (xy[i, 0] - y1) ** 2 + (xy[i, 1] - y2) ** 2
+            if i > k and not d2 <= (xy[i - 1, 0] - y1) ** 2 + (xy[i - 1, 1] - y2) ** 2:
+                continue
+            if i < last and not d2 <= (xy[i + 1, 0] - y1) ** 2 + (xy[i + 1, 1] - y2) ** 2:
+                continue
+            lo, hi = projection.sample_bracket(sample_u, i, p.closed, p.period)
+            u, dist2, _, _, settled = _bracketed_steps(eval2_at, p, y1, y2, lo, hi, sample_u[i])
+            if not settled:
+                return 0.0, 0, math.nan, False, False
+            if not started or dist2 < best2:
+                best_u, best2, started = u, dist2, True
+        k = last + 1
+    # Path._wrap_u's: into the period on a loop, onto the path on an open one.
+    u = p.breaks[0] + (best_u - p.breaks[0]) % p.period if p.closed else min(max(best_u, p.breaks[0]), p.breaks[-1])
+    at_end = False
+    if not p.closed:
+        # Within rounding of an end, the end it is (and the distance is |y - end|).
+        tolerance = 1e-12 * p.period
+        for end in (p.breaks[0], p.breaks[-1]):
+            if abs(u - end) <= tolerance:
+                u, at_end = end, True
+    seg = segment_of(p.breaks, u)
+    x, yy, dx, dy, _, _ = eval2(p, u, seg)
+    at_end = at_end and _beyond(y1, y2, x, yy, dx, dy)
+    return u, seg, _signed_distance(y1, y2, x, yy, dx, dy, at_end), at_end, True
 
 
 @numba.njit(nogil=True, cache=True, inline="always")

@@ -14,6 +14,7 @@ import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+from numba.extending import register_jitable
 from scipy.optimize import minimize_scalar
 
 if TYPE_CHECKING:
@@ -28,6 +29,8 @@ STEP_TOLERANCE_M = 1e-10
 #: It saves the evaluation that only confirms convergence (a warm start after a vehicle's step
 #: of a few cm needs two evaluations instead of three).
 LAST_STEP_M = 1e-5
+#: Points of the grid a cold search zooms in on where the distance is flat (near the evolute).
+ZOOM_POINTS = 65
 
 
 def travelled(ds: float, length: float, closed: bool) -> float:
@@ -206,15 +209,9 @@ def cold_project(path: Path, y1: float, y2: float) -> Projection:
         inner[1:] &= d2[1:] <= d2[:-1]
         inner[:-1] &= d2[:-1] <= d2[1:]
         starts.extend(run[inner].tolist())
-    last = len(sample_u) - 1
     best = None
     for i in starts:
-        # A sample no farther than its neighbours: a local minimum lies between them.
-        if path.closed:
-            lo = sample_u[i - 1] - (path.period if i == 0 else 0.0)
-            hi = sample_u[i + 1] if i < last else sample_u[0] + path.period
-        else:
-            lo, hi = sample_u[max(i - 1, 0)], sample_u[min(i + 1, last)]
+        lo, hi = sample_bracket(sample_u, i, path.closed, path.period)
         u, dist2 = bracketed_minimum(path, y1, y2, float(lo), float(hi), float(sample_u[i]))
         if best is None or dist2 < best[1]:
             best = (u, dist2)
@@ -232,48 +229,67 @@ def cold_project(path: Path, y1: float, y2: float) -> Projection:
     return Projection(u, seg, signed_distance(y1, y2, x, yy, dx, dy, at_end), (x, yy), at_end, path)
 
 
-def bracketed_minimum(path: Path, y1: float, y2: float, lo: float, hi: float, u: float) -> tuple[float, float]:
-    """Minimum of |r(u) - y|^2 on [lo, hi] around the sample ``u``: Newton on its derivative
-    inside a shrinking bracket (bisection where Newton would leave it), robust where the
-    distance is flat near the evolute. Returns (u, squared distance)."""
+@register_jitable  # called by bracketed_steps in numba too
+def sample_bracket(sample_u, i: int, closed: bool, period: float) -> tuple[float, float]:
+    """The parameters of sample ``i``'s neighbours (no farther than them, it has a local minimum of
+    the distance between them), across the start of a closed path; written once for Python and numba."""
+    last = len(sample_u) - 1
+    if closed:
+        lo = sample_u[i - 1] - (period if i == 0 else 0.0)
+        hi = sample_u[i + 1] if i < last else sample_u[0] + period
+        return lo, hi
+    return sample_u[max(i - 1, 0)], sample_u[min(i + 1, last)]
 
-    def distance_slope(v: float) -> tuple[float, float, float]:
-        """d/du and d2/du2 of |r - y|^2 / 2, and |r - y|^2, at v."""
-        x, yy, dx, dy, ddx, ddy = path._eval2_at(v)
-        ex, ey = x - y1, yy - y2
-        return ex * dx + ey * dy, dx * dx + dy * dy + ex * ddx + ey * ddy, ex * ex + ey * ey
 
-    def derivative_free(lo: float, hi: float) -> tuple[float, float]:
-        r = minimize_scalar(
-            lambda v: distance_slope(v)[2], bounds=(lo, hi), method="bounded", options={"xatol": 1e-14 * (1.0 + abs(u))}
-        )
-        ends = [(lo, distance_slope(lo)[2]), (hi, distance_slope(hi)[2]), (float(r.x), float(r.fun))]
-        return min(ends, key=lambda item: item[1])
+@register_jitable(inline="always")  # called by bracketed_steps in numba too (inlined: it takes a function)
+def distance_slope(eval2_at, geometry, y1: float, y2: float, v: float) -> tuple[float, float, float]:
+    """d/du and d2/du2 of |r - y|^2 / 2, and |r - y|^2, at ``v`` (``eval2_at(geometry, v)``: the
+    path's (x, y, x', y', x'', y'') at any parameter); written once for Python and numba."""
+    x, yy, dx, dy, ddx, ddy = eval2_at(geometry, v)
+    ex, ey = x - y1, yy - y2
+    return ex * dx + ey * dy, dx * dx + dy * dy + ex * ddx + ey * ddy, ex * ex + ey * ey
 
+
+def bracketed_steps(eval2_at, geometry, y1: float, y2: float, lo: float, hi: float, u: float):
+    """Newton on the derivative of |r(u) - y|^2 inside a shrinking bracket [lo, hi] around the
+    sample ``u`` (bisection where Newton would leave it), robust where the distance is flat near the
+    evolute; written once for Python and numba (:mod:`paths.compiled`).
+
+    Returns:
+      (u, squared distance, lo, hi, settled); not settled: the slope shows no side to search (a
+      round-off-level slope, or no sign change over the bracket), and the minimum over the
+      returned [lo, hi] is for a derivative-free search (:func:`bracketed_minimum`'s).
+    """
     # Near the evolute (the squared distance barely convex) or at an open end, minima
     # closer together than the samples are possible: zoom in on a finer grid first.
     for _ in range(3):
-        g_u, gp_u, d_u = distance_slope(u)
-        _, _, dx, dy, *_ = path._eval2_at(u)
+        g_u, gp_u, d_u = distance_slope(eval2_at, geometry, y1, y2, u)
+        _, _, dx, dy, _, _ = eval2_at(geometry, u)
         if gp_u > 0.1 * (dx * dx + dy * dy) and lo < u < hi:
             break
-        grid = np.linspace(lo, hi, 65)
-        values = [distance_slope(float(v))[2] for v in grid]
-        j = int(np.argmin(values))
-        lo, u, hi = float(grid[max(j - 1, 0)]), float(grid[j]), float(grid[min(j + 1, 64)])
-    g_u, _, d_u = distance_slope(u)  # at the (possibly zoomed) u, not the one before
-    _, _, dx, dy, *_ = path._eval2_at(u)
-    if abs(g_u) <= 1e-12 * math.hypot(dx, dy) * (1.0 + math.sqrt(d_u)):
+        # numpy's linspace(lo, hi, ZOOM_POINTS), point by point: k step + lo, the last hi.
+        step = (hi - lo) / (ZOOM_POINTS - 1)
+        j, smallest = 0, math.inf
+        for k in range(ZOOM_POINTS):
+            value = distance_slope(eval2_at, geometry, y1, y2, hi if k == ZOOM_POINTS - 1 else k * step + lo)[2]
+            if value < smallest:  # the first of equal ones, as argmin
+                j, smallest = k, value
+        below, above = max(j - 1, 0), min(j + 1, ZOOM_POINTS - 1)
+        u = hi if j == ZOOM_POINTS - 1 else j * step + lo
+        lo, hi = below * step + lo, (hi if above == ZOOM_POINTS - 1 else above * step + lo)
+    g_u, _, d_u = distance_slope(eval2_at, geometry, y1, y2, u)  # at the (possibly zoomed) u, not the one before
+    _, _, dx, dy, _, _ = eval2_at(geometry, u)
+    if abs(g_u) <= 1e-12 * math.sqrt(dx * dx + dy * dy) * (1.0 + math.sqrt(d_u)):
         # A round-off-level slope (y on the normal here, e.g. beyond the centre of
         # curvature): which side falls is unknown, so search both.
-        return derivative_free(lo, hi)
+        return u, d_u, lo, hi, False
     lo, hi = (u, hi) if g_u < 0.0 else (lo, u)  # the distance falls from u towards that side
-    g_lo = distance_slope(lo)[0]
-    g_hi = distance_slope(hi)[0]
+    g_lo = distance_slope(eval2_at, geometry, y1, y2, lo)[0]
+    g_hi = distance_slope(eval2_at, geometry, y1, y2, hi)[0]
     if g_lo > 0.0 or g_hi < 0.0:  # no sign change to bracket
-        return derivative_free(lo, hi)
+        return u, d_u, lo, hi, False
     for _ in range(200):
-        g, gp, _ = distance_slope(u)
+        g, gp, _ = distance_slope(eval2_at, geometry, y1, y2, u)
         if g < 0.0:
             lo = u
         else:
@@ -285,7 +301,25 @@ def bracketed_minimum(path: Path, y1: float, y2: float, lo: float, hi: float, u:
         u = candidate
         if done:
             break
-    return u, distance_slope(u)[2]
+    return u, distance_slope(eval2_at, geometry, y1, y2, u)[2], lo, hi, True
+
+
+def _path_eval2_at(path: Path, v: float) -> tuple[float, float, float, float, float, float]:
+    return path._eval2_at(v)
+
+
+def bracketed_minimum(path: Path, y1: float, y2: float, lo: float, hi: float, u: float) -> tuple[float, float]:
+    """Minimum of |r(u) - y|^2 on [lo, hi] around the sample ``u`` (:func:`bracketed_steps`, and
+    scipy's bounded search where the slope shows no side). Returns (u, squared distance)."""
+    u, dist2, lo, hi, settled = bracketed_steps(_path_eval2_at, path, y1, y2, lo, hi, u)
+    if settled:
+        return u, dist2
+
+    def squared(v: float) -> float:
+        return distance_slope(_path_eval2_at, path, y1, y2, v)[2]
+
+    r = minimize_scalar(squared, bounds=(lo, hi), method="bounded", options={"xatol": 1e-14 * (1.0 + abs(u))})
+    return min([(lo, squared(lo)), (hi, squared(hi)), (float(r.x), float(r.fun))], key=lambda item: item[1])
 
 
 def project_many(

@@ -8,28 +8,40 @@ from path_strategies import closed_paths, open_paths, query_points
 from scipy.optimize import minimize_scalar
 
 from paths import Circle, Sine, get_path, spline_through
+from paths.compiled import cold_project as compiled_cold_project
+from paths.compiled import path_data
+from paths.projection import cold_project
 
 
 def brute_force_distance(path, y: np.ndarray) -> float:
-    """Unsigned distance by dense sampling of the curve parameter, then bounded Brent refinement."""
+    """Unsigned distance by dense sampling of the curve parameter, then bounded Brent refinement.
 
-    def points(u: np.ndarray) -> np.ndarray:
-        return path._derivs(u, path._segment_of(u), 0)[..., 0, :]
+    Brent stops within ~sqrt(eps) |u| of the minimiser, which puts a point on the curve ~1e-9 m
+    off it: within a micrometre of the curve (not at an open end) the distance is measured from
+    the tangent line there instead (off by the curvature times the square of that)."""
+
+    def points(u: np.ndarray, order: int = 0) -> np.ndarray:
+        return path._derivs(u, path._segment_of(u), order)
 
     n = 40_000
     u = np.linspace(path.breaks[0], path.breaks[-1], n + 1)
-    d2 = np.sum((points(u) - y) ** 2, axis=1)
+    d2 = np.sum((points(u)[..., 0, :] - y) ** 2, axis=1)
     h = (path.breaks[-1] - path.breaks[0]) / n
-    best = float(d2.min())
+    best = float(np.sqrt(d2.min()))
     for i in np.argsort(d2)[:8]:
         r = minimize_scalar(
-            lambda x: float(np.sum((points(np.array(x)) - y) ** 2)),
+            lambda x: float(np.sum((points(np.array(x))[0] - y) ** 2)),
             bounds=(max(path.breaks[0], u[i] - h), min(path.breaks[-1], u[i] + h)),
             method="bounded",
             options={"xatol": 1e-13},
         )
-        best = min(best, r.fun)
-    return float(np.sqrt(best))
+        distance = float(np.sqrt(r.fun))
+        if distance < 1e-6 and (path.closed or path.breaks[0] + 1e-9 < r.x < path.breaks[-1] - 1e-9):
+            (point, tangent) = points(np.array(r.x), 1)
+            offset = y - point
+            distance = abs(tangent[0] * offset[1] - tangent[1] * offset[0]) / np.hypot(*tangent)
+        best = min(best, distance)
+    return best
 
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -54,6 +66,47 @@ def test_project_matches_brute_force_on_random_open_paths(data):
     reference = brute_force_distance(path, y)
     assert abs(np.hypot(*(np.array(p.point) - y)) - reference) < 1e-9
     assert abs(abs(p.distance) - reference) < 1e-9  # also at the ends
+
+
+def assert_compiled_cold_search_is_pythons(path, points) -> int:
+    """The compiled cold search against Python's, point by point: the same numbers exactly where
+    it answers. Returns how many it left to Python (its derivative-free part)."""
+    data, declined = path_data(path), 0
+    for y in points:
+        u, segment, distance, at_end, found = compiled_cold_project(data, float(y[0]), float(y[1]))
+        if not found:
+            declined += 1
+            continue
+        p = cold_project(path, float(y[0]), float(y[1]))
+        assert (u, segment, distance, at_end) == (p.u, p.segment, p.distance, p.at_end), y
+    return declined
+
+
+@SETTINGS
+@given(st.data())
+def test_compiled_cold_search_gives_pythons_numbers_on_random_paths(data):
+    path = data.draw(closed_paths() if data.draw(st.booleans()) else open_paths())
+    # Where it declines (an open path's end, a flat distance) is bounded on the named paths below.
+    assert_compiled_cold_search_is_pythons(path, [data.draw(query_points(path)) for _ in range(5)])
+
+
+@pytest.mark.parametrize("name", ["indy", "indy-graph", "ontario", "sine", "line", "ontario-coarse"])
+def test_compiled_cold_search_gives_pythons_numbers_on_the_named_paths(name):
+    path = get_path(name)
+    rng = np.random.default_rng(5)
+    frame = path.frenet(rng.uniform(0.0, path.length, 150))
+    reach = min(path.tube_radius, 0.3 * path.length)
+    points = frame["point"] + rng.uniform(-1.5, 1.5, (150, 1)) * reach * frame["N"]  # in, at and past the tube
+    far = path.position(np.array([0.0, path.length])) + np.array([[-3.0, 2.0], [2.0, -3.0]]) * reach
+    # It declines a start whose bracket shows no minimum inside (a branch's first or last sample), ~2 %.
+    assert assert_compiled_cold_search_is_pythons(path, [*points, *far]) <= 8
+
+
+def test_compiled_cold_search_leaves_a_flat_distance_to_python():
+    # At a circle's centre every point is as far: the slope shows no side, scipy's search decides.
+    circle = Circle(center=(3.0, -2.0), radius=50.0)
+    assert compiled_cold_project(path_data(circle), 3.0, -2.0)[4] is False
+    assert cold_project(circle, 3.0, -2.0).distance == pytest.approx(50.0, abs=1e-9)  # left of travel
 
 
 @SETTINGS

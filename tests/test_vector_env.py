@@ -10,6 +10,7 @@ import pytest
 
 import tflsim  # noqa: F401  (registers the ids)
 from models import PhysicsOptions
+from paths.projection import cold_project
 from tflsim import compiled_loop as loop
 from tflsim.compiled_env import TIME_LIMIT
 from tflsim.env_batch import EnvBatch, ShardedStep
@@ -161,21 +162,27 @@ def test_a_diverged_vehicles_last_observation_sees_its_motion():
     assert obs[1, 2] == pytest.approx(obs[0, 2], rel=1e-3)  # ~50 m/s, like its neighbours
 
 
-def test_shards_hand_back_a_failed_warm_start_as_one_batch_does(thread_kind, monkeypatch):
+def test_a_failed_warm_start_is_projected_cold_in_the_step_with_shards_as_with_one_batch(thread_kind, monkeypatch):
     handed_back = []
     original = EnvBatch._hand_back
     monkeypatch.setattr(EnvBatch, "_hand_back", lambda self, count: (handed_back.append(count), original(self, count)))
-    runs = []
+    runs, feet = [], []
     for threads in (1, 2):
         envs = make(4, path="indy", threads=threads)
         envs.reset(seed=1, options={"s": np.array([0.0, 300.0, 600.0, 900.0]), "offset": np.zeros(4)})
         for _ in range(3):
             envs.step(np.zeros((4, 1)))
-        # Vehicle 3's (the last shard's) warm start cannot converge: it is handed back, projected cold.
-        envs.unwrapped._batches[-1][1].u_path[-1] = np.nan
-        runs.append([envs.step(np.full((4, 1), 0.01))[:3] for _ in range(5)])
-    assert handed_back == [1, 1]  # once with one batch, once with two
-    for (a, ra, ta), (b, rb, tb) in zip(*runs):
+        # Vehicle 3's (the last shard's) warm start cannot converge: the step projects it cold.
+        batch = envs.unwrapped._batches[-1][1]
+        batch.u_path[-1] = np.nan
+        runs.append([envs.step(np.full((4, 1), 0.01))])
+        cold = cold_project(envs.unwrapped.path, *batch.y[-1])  # Python's search, from its output point
+        feet.append((batch.u_path[-1], batch.seg[-1], batch.dist[-1], cold))
+        runs[-1] += [envs.step(np.full((4, 1), 0.01)) for _ in range(4)]
+    assert handed_back == []  # compiled: nothing goes back to Python
+    for u, segment, distance, cold in feet:
+        assert (u, segment, distance) == (cold.u, cold.segment, cold.distance)
+    for (a, ra, ta, *_), (b, rb, tb, *_) in zip(*runs):
         assert np.array_equal(a, b) and np.array_equal(ra, rb) and np.array_equal(ta, tb)
     assert np.isfinite(runs[0][0][0]).all() and not runs[0][-1][2].any()  # it goes on from the cold foot
 

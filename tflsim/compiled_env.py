@@ -29,6 +29,7 @@ from tflsim.compiled_loop import (
     SINGULAR,
     SITE,
     follow,
+    follow_cold,
     read_state,
     servo_targets_of,
     settle,
@@ -193,8 +194,9 @@ def env_step(
 ):  # fmt: skip
     """One control period of every running sub-environment (``code[i] == RUNNING``) under inputs
     ``u`` (N,) (clipped here to the input limit); in a fleet the others come to rest. Scores and
-    observes each, except those whose warm projection failed: they get ``code[i] = NEEDS_COLD``
-    (the caller projects them cold, marks them ``pending`` and calls again with ``flags[FINISH]``).
+    observes each (a failed warm projection is followed by the cold one here), except those whose
+    cold search needs its Python part (rare): they get ``code[i] = NEEDS_COLD`` (the caller projects
+    them cold, marks them ``pending`` and calls again with ``flags[FINISH]``).
     Returns their count, plus ``ROWS_FULL`` when ``rows`` has no room for the next step's two rows
     (the caller grows it).
 
@@ -235,7 +237,10 @@ def env_step(
                 mode, i, qpos, qvel, qacc, act_vel, qadr, dadr, ctrl_ids, servo_targets, S, pos_states, rate_states,
                 rate_joints, warned, culprits, slip_limit, tg, x, slip,
             )  # fmt: skip
-            if why == RUNNING and not follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i):
+            if why == RUNNING and not (
+                follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i)
+                or follow_cold(path, y, u_path, seg, dist, at_end, progress, s_last, i)
+            ):
                 why = NEEDS_COLD
             code[i] = why
             if why == NEEDS_COLD:

@@ -20,7 +20,9 @@ from numba.extending import intrinsic
 
 #: Array kinds: ``"<dtype>_<ndim>"``.
 DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "b1": np.bool_}
-_PATH_ARRAYS = ("f8_1", "f8_1", "f8_3", "f8_1", "f8_1", "f8_2", "i8_1")  # params .. segment_table, in PathData's order
+#: PathData's arrays (params .. sample_xy) in its order, then its int (closed) and its floats.
+_PATH_ARRAYS = ("f8_1", "f8_1", "f8_3", "f8_1", "f8_1", "f8_2", "i8_1", "f8_1", "f8_2")
+_PATH_FLOATS = 4  # period, length, tube_radius, max_spacing
 
 
 @intrinsic
@@ -62,8 +64,8 @@ def unpack_source(name: str, target: str, arguments: tuple[tuple[str, str], ...]
             for array_kind in _PATH_ARRAYS:
                 source, slot = _array_source(array_kind, slot)
                 parts.append(source)
-            parts += [f"table[{slot}]", *(f"scalars[{scalar + k}]" for k in range(3))]
-            slot, scalar = slot + 1, scalar + 3
+            parts += [f"table[{slot}]", *(f"scalars[{scalar + k}]" for k in range(_PATH_FLOATS))]
+            slot, scalar = slot + 1, scalar + _PATH_FLOATS
             expressions.append(f"PathData({', '.join(parts)})")
         else:
             source, slot = _array_source(kind, slot)
@@ -117,7 +119,7 @@ def pack(arguments: tuple[tuple[str, str], ...], values: dict) -> tuple[np.ndarr
             for array_kind, array in zip(_PATH_ARRAYS, value[1 : 1 + len(_PATH_ARRAYS)]):
                 _put_array(name, array_kind, array, table)
             table.append(int(value.closed))
-            scalars += [value.period, value.length, value.tube_radius]
+            scalars += [value.period, value.length, value.tube_radius, value.max_spacing]
         else:
             _put_array(name, kind, value, table)
     floats = np.array(scalars, dtype=np.float64)
