@@ -196,13 +196,19 @@ def _lambdified(spec: VehicleSpec) -> Callable[..., Any]:
     return sp.lambdify(args, [sym.f, sym.g, sym.h], modules="numpy", cse=True)
 
 
+#: Up to this many states, :meth:`Vehicle.drifts_and_outputs` goes state by state (a vector env
+#: restarting a few cars: ~2 us a state, against ~60 us a call vectorised).
+_FEW_STATES = 16
+
+
 @functools.cache
-def _lambdified_elements(spec: VehicleSpec) -> Callable[..., Any]:
-    """f and h element by element (lists, not matrices), for state arrays: an element that does not
-    depend on the state comes back as one number, which the caller broadcasts."""
+def _lambdified_elements(spec: VehicleSpec, modules: str = "numpy") -> Callable[..., Any]:
+    """f and h element by element (lists, not matrices), for state arrays (``"numpy"``: an element
+    that does not depend on the state comes back as one number, which the caller broadcasts) or
+    for one state in Python floats (``"math"``)."""
     sym = spec.symbolic()
     args = (list(sym.x), list(sym.params.values()))
-    return sp.lambdify(args, [list(sym.f), list(sym.h)], modules="numpy", cse=True)
+    return sp.lambdify(args, [list(sym.f), list(sym.h)], modules=modules, cse=True)
 
 
 @functools.cache
@@ -298,10 +304,14 @@ class Vehicle:
         x = np.asarray(x, dtype=float)
         if x.ndim != 2 or x.shape[1] != self.n:
             raise ValueError(f"states must be (k, {self.n}): one row per state, got shape {x.shape}")
-        count = x.shape[0]
-        f, h = _lambdified_elements(self.spec)(list(x.T), list(self.params.values()))
-        columns = [np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in (*f, *h)]
-        table = np.stack(columns, axis=1)
+        count, params = x.shape[0], list(self.params.values())
+        if count <= _FEW_STATES:  # state by state in Python floats: numpy's ~1 us an operation costs more
+            one = _lambdified_elements(self.spec, "math")
+            table = np.array([[*f, *h] for f, h in (one(state, params) for state in x.tolist())], dtype=float)
+            table = table.reshape(count, self.n + 2)
+        else:
+            f, h = _lambdified_elements(self.spec)(list(x.T), params)
+            table = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in (*f, *h)], axis=1)
         return table[:, : self.n], table[:, self.n :]
 
     def xdot(self, x: np.ndarray, u: float) -> np.ndarray:

@@ -39,6 +39,7 @@ class PathData(NamedTuple):
       table_u, table_s: (k + 1,) the arc-length table's parameters and arc lengths (m).
       cheb: (k, m) Chebyshev series of s on each table interval.
       segment_table: (segments + 1,) the table interval each segment starts in (a start for the search).
+      table_segment: (k,) the segment each table interval lies in.
       sample_u, sample_xy: (k,) and (k, 2) the cold search's samples (:attr:`Path._samples`), m.
       closed: 1 for a loop. period: of ``u``. length: m. tube_radius: m. max_spacing: between
         neighbouring samples, m.
@@ -52,6 +53,7 @@ class PathData(NamedTuple):
     table_s: np.ndarray
     cheb: np.ndarray
     segment_table: np.ndarray
+    table_segment: np.ndarray
     sample_u: np.ndarray
     sample_xy: np.ndarray
     closed: int
@@ -89,6 +91,7 @@ def path_data(path: Path) -> PathData:
         np.ascontiguousarray(path._table_s),
         np.ascontiguousarray(path._cheb),
         np.searchsorted(path._table_u, path.breaks).astype(np.int64),
+        np.ascontiguousarray(path._table_seg, dtype=np.int64),
         np.ascontiguousarray(path._samples.u, dtype=float),
         np.ascontiguousarray(path._samples.xy, dtype=float),
         int(path.closed),
@@ -291,13 +294,80 @@ def s_at(p, u, seg):
         j += 1
     while j > 0 and table[j] > u:
         j -= 1
+    s = arc_in_table(p, u, j)
+    return s - p.length if p.closed and s >= p.length else s
+
+
+@numba.njit(nogil=True, cache=True, inline="always")
+def arc_in_table(p, u, j):
+    """:meth:`Path._s_in_table`: arc length (m) at ``u`` in table interval ``j`` (Clenshaw on its
+    Chebyshev series)."""
+    table = p.table_u
     z = 2.0 * (u - table[j]) / (table[j + 1] - table[j]) - 1.0
     c = p.cheb  # indexed in place, as in eval2
     b1 = b2 = 0.0
     for k in range(c.shape[1] - 1, 0, -1):
         b1, b2 = 2.0 * z * b1 - b2 + c[j, k], b1
-    s = p.table_s[j] + z * b1 - b2 + c[j, 0]
-    return s - p.length if p.closed and s >= p.length else s
+    return p.table_s[j] + z * b1 - b2 + c[j, 0]
+
+
+@numba.njit(nogil=True, cache=True)
+def u_at(p, s):
+    """:meth:`Path.u_of_s` at one arc length ``s`` (m), wrapped on a loop: (parameter, segment), as
+    its one-value route (Newton on the table's arc length from the linear guess)."""
+    s = s % p.length if p.closed else min(max(s, 0.0), p.length)
+    j = interval_of(p.table_s, s)
+    start, stop = p.table_u[j], p.table_u[j + 1]
+    seg = p.table_segment[j]
+    u = start + (s - p.table_s[j]) / (p.table_s[j + 1] - p.table_s[j]) * (stop - start)
+    for _ in range(8):
+        residual = arc_in_table(p, u, j) - s
+        _, _, dx, dy, _, _ = eval2(p, u, seg)
+        u = min(max(u - residual / math.hypot(dx, dy), start), stop)
+        if abs(residual) < 1e-12 * max(1.0, p.length):
+            break
+    return u, seg
+
+
+#: Columns of :func:`frames_at`'s rows.
+FRAME_U, FRAME_SEGMENT, FRAME_X, FRAME_Y, FRAME_TX, FRAME_TY, FRAME_KAPPA = range(7)
+
+
+@numba.njit(nogil=True, cache=True)
+def frames_at(p, s, out):
+    """:meth:`Path.frenet`'s ``u``, ``segment``, ``point``, ``T`` and ``kappa`` at arc lengths ``s``
+    (k,), m, into ``out`` (k, 7) (columns ``FRAME_*``), to ~1e-12 of Python's (starts)."""
+    for i in range(len(s)):
+        u, seg = u_at(p, s[i])
+        x, y, dx, dy, ddx, ddy = eval2(p, u, seg)
+        speed2 = dx * dx + dy * dy
+        speed = math.sqrt(speed2)
+        out[i, FRAME_U], out[i, FRAME_SEGMENT], out[i, FRAME_X], out[i, FRAME_Y] = u, seg, x, y
+        out[i, FRAME_TX], out[i, FRAME_TY] = dx / speed, dy / speed
+        out[i, FRAME_KAPPA] = (dx * ddy - dy * ddx) / (speed2 * speed)
+
+
+#: Columns of :func:`project_from_many`'s rows.
+FOOT_U, FOOT_SEGMENT, FOOT_DISTANCE, FOOT_AT_END, FOOT_S, FOOT_FOUND = range(6)
+
+
+@numba.njit(nogil=True, cache=True)
+def project_from_many(p, y, u0, seg0, out):
+    """:func:`paths.projection.project_from` of points ``y`` (k, 2), m, from feet ``(u0, seg0)``
+    (k,): Newton, else the cold search (at once where ``seg0[i] < 0``: no foot to start from); into
+    ``out`` (k, 6) (columns ``FOOT_*``; at_end and found as 1/0). Not found: the cold search needs
+    its Python part (the caller runs it)."""
+    for i in range(y.shape[0]):
+        y1, y2 = y[i, 0], y[i, 1]
+        converged, at_end, d = False, False, math.inf
+        if seg0[i] >= 0:
+            u, seg, d, at_end, converged = newton(p, y1, y2, u0[i], seg0[i])
+        found = True
+        if not (converged and not at_end and abs(d) < p.tube_radius):
+            u, seg, d, at_end, found = cold_project(p, y1, y2)
+        out[i, FOOT_U], out[i, FOOT_SEGMENT], out[i, FOOT_DISTANCE] = u, seg, d
+        out[i, FOOT_AT_END], out[i, FOOT_FOUND] = 1.0 if at_end else 0.0, 1.0 if found else 0.0
+        out[i, FOOT_S] = s_at(p, u, seg) if found else math.nan
 
 
 @numba.njit(nogil=True, cache=True, inline="always")

@@ -9,8 +9,10 @@ from scipy.optimize import minimize_scalar
 
 from paths import Circle, Sine, get_path, spline_through
 from paths.compiled import cold_project as compiled_cold_project
-from paths.compiled import path_data
-from paths.projection import cold_project
+from paths.compiled import frames_at, path_data
+from paths.compiled import u_at as compiled_u_at
+from paths.projection import cold_project, project_from
+from tflsim.env_batch import project_points
 
 
 def brute_force_distance(path, y: np.ndarray) -> float:
@@ -107,6 +109,33 @@ def test_compiled_cold_search_leaves_a_flat_distance_to_python():
     circle = Circle(center=(3.0, -2.0), radius=50.0)
     assert compiled_cold_project(path_data(circle), 3.0, -2.0)[4] is False
     assert cold_project(circle, 3.0, -2.0).distance == pytest.approx(50.0, abs=1e-9)  # left of travel
+
+
+@pytest.mark.parametrize("name", ["indy", "indy-graph", "ontario", "sine", "circle"])
+def test_compiled_starts_are_pythons(name):
+    """A vector env's restarts: the arc-length look-up gives the one-value route's numbers exactly;
+    the frames Path.frenet's to ~1e-11 m; the projections from the feet project_from's exactly."""
+    path = get_path(name)
+    data = path_data(path)
+    rng = np.random.default_rng(6)
+    s = rng.uniform(-0.2 * path.length, 1.2 * path.length, 60)
+    assert [compiled_u_at(data, v) for v in s.tolist()] == [path._u_at_uncached(v) for v in s.tolist()]
+    frames = np.empty((len(s), 7))
+    frames_at(data, s, frames)
+    frenet = path.frenet(s)
+    assert np.allclose(frames[:, :2], np.c_[frenet["u"], frenet["segment"]], rtol=0, atol=1e-12 * path.period)
+    assert np.allclose(frames[:, 2:4], frenet["point"], rtol=0, atol=1e-11)
+    assert np.allclose(frames[:, 4:6], frenet["T"], rtol=0, atol=1e-12)
+    assert np.allclose(frames[:, 6], frenet["kappa"], rtol=1e-9, atol=1e-15)
+    reach = min(path.tube_radius, 0.3 * path.length)
+    y = frenet["point"] + rng.uniform(-1.2, 1.2, (len(s), 1)) * reach * frenet["N"]
+    u0, seg0 = frenet["u"], frenet["segment"]
+    seg0[::7] = -1  # no foot: the cold search at once
+    feet = project_points(path, data, y, u=u0, segment=seg0)
+    for i in range(len(s)):
+        p = project_from(path, *y[i], float(u0[i]), int(seg0[i])) if seg0[i] >= 0 else cold_project(path, *y[i])
+        assert (feet.u[i], feet.segment[i], feet.distance[i], feet.at_end[i]) == (p.u, p.segment, p.distance, p.at_end)
+        assert feet.s[i] == p.s
 
 
 @SETTINGS

@@ -189,14 +189,15 @@ def test_trailer_lf_h0_has_a_factor_v_the_printed_h1_omits():
     assert sp.simplify(lie(lie(H0, sym.f, sym.x), sym.g, sym.x) - printed_lglf) == 0
 
 
+@pytest.mark.parametrize("count", [9, 40])  # state by state, and vectorised
 @pytest.mark.parametrize("name", ["unicycle", "car", "hovercraft", "trailer"])
-def test_drifts_and_outputs_of_many_states_are_each_states(name):
+def test_drifts_and_outputs_of_many_states_are_each_states(name, count):
     # The batch form (a vector env's restarts) against the one-state forms, at random states;
     # the unicycle's f has state-free entries, which come back as one number to broadcast.
     vehicle = get_vehicle(name)
-    states = np.random.default_rng(4).normal(size=(9, vehicle.n)) * 3.0
+    states = np.random.default_rng(4).normal(size=(count, vehicle.n)) * 3.0
     drifts, outputs = vehicle.drifts_and_outputs(states)
-    assert drifts.shape == (9, vehicle.n) and outputs.shape == (9, 2)
+    assert drifts.shape == (count, vehicle.n) and outputs.shape == (count, 2)
     for x, f, y in zip(states, drifts, outputs):
         assert np.allclose(f, vehicle.fgh(x)[0], rtol=1e-14, atol=1e-14)
         assert np.allclose(y, vehicle.output(x), rtol=1e-14, atol=1e-14)

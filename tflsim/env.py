@@ -39,7 +39,7 @@ from tflsim.compiled_env import (
 )
 from tflsim.compiled_loop import generated
 from tflsim.compiled_run import REASONS, Plant, joint_plant, own_model_plant
-from tflsim.env_batch import EnvBatch, EnvTask, projection_of
+from tflsim.env_batch import EnvBatch, EnvTask, Feet, projection_of
 from tflsim.result import Result, RowLog, build_result
 from tflsim.rollout import Rollout
 from tflsim.scenarios import get_scenario
@@ -289,7 +289,7 @@ class PathFollowingEnv(gym.Env):
                 self._batch = EnvBatch(self._task, self._plant_now(), rows=1024)
             else:
                 self._batch.use(self._plant_now())  # a new MjData each reset: repack
-            self._batch.start(np.array([0]), self.rollout.x[None], projections=[self.rollout.projection])
+            self._batch.start(np.array([0]), self.rollout.x[None], feet=Feet.of([self.rollout.projection]))
             row = self._batch.obs[0].copy()
             return row[self._row_parts[0]], self._info_compiled("", self._batch.report[0].tolist(), row)
         return self._observation(), self._info("")

@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import os
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
 from models import Vehicle
 from paths import Path
+from paths import compiled as compiled_paths
 from paths.compiled import PathData
 from paths.projection import Projection, cold_project
 from tflsim import compiled_env
@@ -24,6 +27,53 @@ from tflsim import compiled_loop as loop
 from tflsim.compiled_env import AT_END, DIST, FOOT_X, FOOT_Y, SEGMENT, U_PATH
 from tflsim.compiled_run import Plant, warning_counters
 from tflsim.packed import as_kind, pack
+
+
+class Feet(NamedTuple):
+    """Projections of k output points, as arrays (k,): parameter, segment, signed distance (m),
+    beyond an open end (bool), arc length (m)."""
+
+    u: np.ndarray
+    segment: np.ndarray
+    distance: np.ndarray
+    at_end: np.ndarray
+    s: np.ndarray
+
+    @classmethod
+    def of(cls, projections: Sequence[Projection]) -> Feet:
+        """The arrays of ``projections``."""
+        return cls(
+            np.array([p.u for p in projections], dtype=float),
+            np.array([p.segment for p in projections], dtype=np.int64),
+            np.array([p.distance for p in projections], dtype=float),
+            np.array([p.at_end for p in projections], dtype=bool),
+            np.array([p.s for p in projections], dtype=float),
+        )
+
+
+def project_points(
+    path: Path, data: PathData, y: np.ndarray, *, u: np.ndarray | None = None, segment: np.ndarray | None = None
+) -> Feet:
+    """Projections of points ``y`` (k, 2), m: Newton from the feet ``(u, segment)`` (k,) where
+    given, else (or where it fails) the cold search, as :meth:`paths.Path.project` (compiled: ~1 us
+    a point from a nearby foot; scipy's part of the cold search, where needed, in Python)."""
+    y = np.ascontiguousarray(y, dtype=float).reshape(-1, 2)
+    if u is None or segment is None:
+        u, segment = np.zeros(len(y)), np.full(len(y), -1, dtype=np.int64)
+    out = np.empty((len(y), 6))
+    compiled_paths.project_from_many(data, y, np.asarray(u, dtype=float), np.asarray(segment, dtype=np.int64), out)
+    feet = Feet(
+        out[:, compiled_paths.FOOT_U],
+        out[:, compiled_paths.FOOT_SEGMENT].astype(np.int64),
+        out[:, compiled_paths.FOOT_DISTANCE],
+        out[:, compiled_paths.FOOT_AT_END] != 0.0,
+        out[:, compiled_paths.FOOT_S],
+    )
+    for i in np.flatnonzero(out[:, compiled_paths.FOOT_FOUND] == 0.0):
+        p = cold_project(path, float(y[i, 0]), float(y[i, 1]))
+        for column, value in zip(feet, (p.u, p.segment, p.distance, p.at_end, p.s)):
+            column[i] = value
+    return feet
 
 
 @dataclass(frozen=True)
@@ -143,12 +193,12 @@ class EnvBatch:
         which: np.ndarray,
         x: np.ndarray,
         *,
-        projections: list[Projection] | None = None,
+        feet: Feet | None = None,
         drifts: np.ndarray | None = None,
         outputs: np.ndarray | None = None,
     ) -> None:
         """Start vehicles ``which`` (k,) at states ``x`` (k, n), already placed in the model, with
-        their output points' projections (cold ones when not given); fills their observations.
+        their output points' projections ``feet`` (cold ones when not given); fills their observations.
 
         Args:
           drifts, outputs: (k, n) ``f(x)`` (their motion at zero input) and (k, 2) ``h(x)`` of the twin
@@ -160,18 +210,15 @@ class EnvBatch:
         task = self.task
         if drifts is None or outputs is None:
             drifts, outputs = task.vehicle.drifts_and_outputs(x)
-        if projections is None:
-            projections = [cold_project(task.path, float(y[0]), float(y[1])) for y in outputs]
-        if any(abs(p.distance) >= task.path.tube_radius for p in projections):  # before changing anything
+        if feet is None:
+            feet = project_points(task.path, task.path_data, outputs)
+        if np.any(np.abs(feet.distance) >= task.path.tube_radius):  # before changing anything
             raise ValueError("a start is outside the path's tube; start closer")
         self.x[which], self.y[which] = x, outputs
-        self.u_path[which] = [p.u for p in projections]
-        self.seg[which] = [p.segment for p in projections]
-        self.dist[which] = [p.distance for p in projections]
-        self.at_end[which] = [p.at_end for p in projections]
-        self.s_last[which] = s = np.array([p.s for p in projections])
+        self.u_path[which], self.seg[which], self.dist[which], self.at_end[which] = feet[:4]
+        self.s_last[which] = feet.s
         self.progress[which], self.steps[which], self.slip[which], self.reward[which] = 0.0, 0, 0.0, 0.0
-        self.open_target[which] = task.path.length - s
+        self.open_target[which] = task.path.length - feet.s
         self.slip_limit[which] = task.max_slip_ratio * np.hypot(drifts[:, 0], drifts[:, 1])
         self.fresh[which], self.code[which], self.pending[which] = True, loop.RUNNING, True
         self.row_count[0] = 0  # a batch with a log has one vehicle: its log starts over

@@ -21,7 +21,7 @@ from numba.extending import intrinsic
 #: Array kinds: ``"<dtype>_<ndim>"``.
 DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "b1": np.bool_}
 #: PathData's arrays (params .. sample_xy) in its order, then its int (closed) and its floats.
-_PATH_ARRAYS = ("f8_1", "f8_1", "f8_3", "f8_1", "f8_1", "f8_2", "i8_1", "f8_1", "f8_2")
+_PATH_ARRAYS = ("f8_1", "f8_1", "f8_3", "f8_1", "f8_1", "f8_2", "i8_1", "i8_1", "f8_1", "f8_2")
 _PATH_FLOATS = 4  # period, length, tube_radius, max_spacing
 
 

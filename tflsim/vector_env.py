@@ -30,27 +30,32 @@ from gymnasium.vector.utils import batch_space
 from controllers.synthesis import abstract_law
 from models import PhysicsOptions, get_vehicle
 from paths import Path, get_path
+from paths import compiled as compiled_paths
 from paths.compiled import path_data
-from paths.projection import Projection, project_from
 from tflsim import compiled_loop as loop
 from tflsim.compiled_env import TIME_LIMIT
 from tflsim.compiled_loop import generated
 from tflsim.compiled_run import fleet_plant
 from tflsim.env import DEFAULT_PATHS, curvature_table
-from tflsim.env_batch import EnvBatch, EnvTask, ShardedStep
+from tflsim.env_batch import EnvBatch, EnvTask, Feet, ShardedStep, project_points
 from tflsim.simulation import InitialCondition, place_beside
 
-_FRAME = ("point", "T", "N", "kappa")  # what place_beside reads of Path.frenet's
+
+def _frame(row: list[float]) -> dict[str, Any]:
+    """:func:`place_beside`'s frame from a row of :func:`paths.compiled.frames_at`."""
+    tx, ty = row[compiled_paths.FRAME_TX], row[compiled_paths.FRAME_TY]
+    point = (row[compiled_paths.FRAME_X], row[compiled_paths.FRAME_Y])
+    return {"point": point, "T": (tx, ty), "N": (-ty, tx), "kappa": row[compiled_paths.FRAME_KAPPA]}
 
 
 class _Starts(NamedTuple):
     """Starts of k vehicles: states (k, n), their motion at zero input f(x) (k, n), output points
-    (k, 2), m, and those points' projections (k)."""
+    (k, 2), m, and those points' projections."""
 
     states: np.ndarray
     drifts: np.ndarray
     outputs: np.ndarray
-    projections: list[Projection]
+    feet: Feet
 
 
 class PathFollowingVectorEnv(VectorEnv):
@@ -131,12 +136,10 @@ class PathFollowingVectorEnv(VectorEnv):
 
     def _draw(self, which: np.ndarray, options: dict[str, Any]) -> _Starts:
         """Starts for sub-environments ``which`` (k,), their output points projected by Newton from
-        the foot each was placed beside (the cold search, ~0.15 ms a vehicle here, where it fails).
-        The path's frames and the twin's drifts and output points are evaluated for all of them in
-        vectorised calls (one vehicle at a time they had cost ~50 us a vehicle, most of a restart);
-        only the placing and the projection go vehicle by vehicle. (The vectorised arc-length
-        inversion agrees with the one-point one of :meth:`InitialCondition.resolve` to ~1e-12 m
-        on spline paths, not bit for bit.)"""
+        the foot each was placed beside (the cold search where it fails). The path's frames and the
+        projections are compiled calls for all of them, the twin's drifts and output points one
+        vectorised call; only the placing goes vehicle by vehicle. (The compiled frames agree with
+        :meth:`InitialCondition.resolve`'s :meth:`paths.Path.frenet` to ~1e-11 m, not bit for bit.)"""
         a = min(self.offset_range, self.path.tube_radius / 2)
         low, high = [-a, -self.heading_range], [a, self.heading_range]
         if self.path.closed and self.random_start:
@@ -153,20 +156,18 @@ class PathFollowingVectorEnv(VectorEnv):
                     f"got shape {given.shape}"
                 )
             starts[key] = given.reshape(-1)[which]
-        frames = self.path.frenet(starts["s"])
-        u, segments = frames["u"], frames["segment"]
+        frames = np.empty((len(which), 7))
+        compiled_paths.frames_at(self._task.path_data, np.ascontiguousarray(starts["s"]), frames)
         offsets, headings = starts["offset"].tolist(), starts["heading_offset"].tolist()
         placed = [
-            place_beside(self.vehicle, {key: frames[key][i] for key in _FRAME}, offset=offset, heading_offset=heading)
-            for i, (offset, heading) in enumerate(zip(offsets, headings))
+            place_beside(self.vehicle, _frame(row), offset=offset, heading_offset=heading)
+            for row, offset, heading in zip(frames.tolist(), offsets, headings)
         ]
         states = np.array(placed).reshape(len(which), self.vehicle.n)
         drifts, outputs = self.vehicle.drifts_and_outputs(states)
-        projections = [
-            project_from(self.path, float(y[0]), float(y[1]), float(u_i), int(segment))
-            for y, u_i, segment in zip(outputs, u, segments)
-        ]
-        return _Starts(states, drifts, outputs, projections)
+        u, segments = frames[:, compiled_paths.FRAME_U], frames[:, compiled_paths.FRAME_SEGMENT].astype(np.int64)
+        feet = project_points(self.path, self._task.path_data, outputs, u=u, segment=segments)
+        return _Starts(states, drifts, outputs, feet)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Reset every sub-environment; ``options`` may give ``s``, ``offset``, ``heading_offset`` as (N,)."""
@@ -223,8 +224,8 @@ class PathFollowingVectorEnv(VectorEnv):
             if mine.any():
                 local = which[mine] - rows.start
                 batch.plant.fleet.set_states(batch.plant.data, x[mine], drifts[mine], local)
-                projections = [p for p, m in zip(starts.projections, mine) if m]
-                batch.start(local, x[mine], projections=projections, drifts=drifts[mine], outputs=starts.outputs[mine])
+                feet = Feet(*(column[mine] for column in starts.feet))
+                batch.start(local, x[mine], feet=feet, drifts=drifts[mine], outputs=starts.outputs[mine])
 
     def _observations(self) -> np.ndarray:
         return self._shared["obs"][:, : self._task.observation_size].copy()
