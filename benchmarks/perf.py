@@ -231,7 +231,44 @@ def env_step() -> list[str]:
     # 500th step on, about count / 500 sub-environments restart a step, in Python.
     for count, time_limit in ((1000, None), (10_000, None), (1000, 0.25)):
         rows.append(_vector_env_row(car, track, count, time_limit, ours))
+    rows.append(_learner_row(car, 1000))
     return rows
+
+
+def _learner_row(car, count: int) -> str:
+    """What a learner starting out sees: the vector env of ``count`` cars at its default control
+    period (0.01 s: 20 physics steps a step) under uniformly random actions, whose episodes end
+    often (leaving the tube: a cold projection, then a restart); against raw stepping of models of
+    its size for as many physics steps, in eight interleaved rounds (best of each, and the median
+    of the rounds' ratios)."""
+    envs = gym.make_vec(
+        "tflsim/Car-v0", num_envs=count, vectorization_mode="vector_entry_point", path="indy", threads=2
+    )
+    envs.reset(seed=0)
+    rng = np.random.default_rng(0)
+    limit = float(envs.single_action_space.high[0])
+    substeps = round(envs.unwrapped.control_period / 5e-4)
+    for _ in range(100):  # compiles (or loads); the first episodes end
+        envs.step(rng.uniform(-limit, limit, (count, 1)))
+    raw_models = _raw_models(car, [len(part) for part in np.array_split(np.arange(count), 2)])
+    steps, rates, raws, ends = 50, [], [], 0
+    with ThreadPoolExecutor(2) as pool:
+        for _ in range(8):
+            start = time.perf_counter()
+            for _ in range(steps):
+                _, _, terminated, truncated, _ = envs.step(rng.uniform(-limit, limit, (count, 1)))
+                ends += int(np.count_nonzero(terminated | truncated))
+            rates.append(steps * count / (time.perf_counter() - start))
+            raws.append(_raw_rate(pool, raw_models, steps * substeps, timers=True) / substeps)
+    envs.close()
+    of_raw = float(np.median(np.array(rates) / np.array(raws)))
+    return (
+        f"| batched vector env, {count} cars (2 threads), random actions at the default 0.01 s period "
+        f"({substeps} physics steps a step; {ends / (8 * steps):.1f} episode ends a step) | "
+        f"{max(rates) / 1e3:.0f} k env-steps/s ({max(rates) * substeps / 1e6:.2f} M vehicle-physics-steps/s) | "
+        f"raw stepping of two models of {count // 2}: {max(raws) * substeps / 1e6:.2f} M/s | "
+        f"{max(rates) / max(raws):.2f} of raw (the rounds' median ratio {of_raw:.2f}) |"
+    )
 
 
 def _vector_env_row(car, track, count: int, time_limit: float | None, one_env_us: float) -> str:
