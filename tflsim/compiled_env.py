@@ -42,10 +42,11 @@ TIME_LIMIT = 9
 #: weights (progress, error, effort), time limit (s).
 TIMESTEP, PERIOD, LIMIT, W_PROGRESS, W_ERROR, W_EFFORT, TIME_LIMIT_S = range(7)
 #: Indices of ``flags`` (int64): actuation mode, physics steps a period, observe the transverse
-#: coordinates (their count, else 0), observe the state (1/0); FINISH: the call finishes the
+#: coordinates (their count, else 0), observe the state (1/0), write the info columns after the
+#: observation (1/0: a one-vehicle env's; a vector env has none); FINISH: the call finishes the
 #: ``pending`` sub-environments instead of stepping (1: score them, after a cold projection;
 #: 2: fresh starts, observed only; 0: a step).
-MODE, SUBSTEPS, OBSERVE_XI, OBSERVE_STATE, FINISH = range(5)
+MODE, SUBSTEPS, OBSERVE_XI, OBSERVE_STATE, INFO, FINISH = range(6)
 #: Columns of ``report`` (N, REPORT_WIDTH), what a one-vehicle env reads back in one ``tolist()``:
 #: time (s), arc length of the foot (m), progress (m), signed distance (m), the foot's path
 #: parameter and segment, at an open path's end (1/0), foot point (m), reward, code, slip (m/s).
@@ -127,8 +128,8 @@ def observe(
     cross-track error, heading error, speed (the output point's motion over the last period, or its
     model velocity on a fresh start), the curvature at ``lookahead`` (L,) m ahead of the foot
     (``s_last[i]``) from the table ``(curve_s, curve_k)``, the transverse coordinates (non-finite
-    ones as 0), the state; then the state twice and the output point ``y[i]`` (a one-vehicle
-    env's info, copied at once); and the foot point into ``report[i]`` (``scratch``:
+    ones as 0), the state; then, with ``flags[INFO]``, the state twice and the output point ``y[i]``
+    (a one-vehicle env's info, copied at once); and the foot point into ``report[i]`` (``scratch``:
     work space, no allocation per call)."""
     velocity, out, jet, point = scratch[:2], scratch[2 : 2 + R], scratch[2 + R : 12 + R], scratch[12 + R : 14 + R]
     # The point at x[i]: y[i] is the projection's, not refreshed when the vehicle diverged this step.
@@ -171,11 +172,11 @@ def observe(
         for j in range(N):
             obs[i, k + j] = x[i, j]
         k += N
-    # After the observation: the state twice and the output point (the env's info, one copy).
-    for j in range(N):
-        obs[i, k + j] = x[i, j]
-        obs[i, k + N + j] = x[i, j]
-    obs[i, k + 2 * N], obs[i, k + 2 * N + 1] = y[i, 0], y[i, 1]
+    if flags[INFO] > 0:  # after the observation: the state twice and the output point (the env's info, one copy)
+        for j in range(N):
+            obs[i, k + j] = x[i, j]
+            obs[i, k + N + j] = x[i, j]
+        obs[i, k + 2 * N], obs[i, k + 2 * N + 1] = y[i, 0], y[i, 1]
 
 
 def report_row(i, period, steps, s_last, progress, dist, u_path, seg, at_end, reward, code, slip, report):

@@ -86,6 +86,8 @@ class EnvTask:
       period: control period, s. weights: reward weights (progress, error, effort).
       time_limit: s. lookahead: (L,) m. curvature: (s, kappa) table, m and 1/m.
       observe_xi: transverse coordinates observed (their count, else 0). observe_state: the state too.
+      info: each row of :attr:`EnvBatch.obs` carries the state twice and the output point after the
+        observation (a one-vehicle env's info; a vector env reads the observation alone).
       max_slip_ratio: a servo slip above this fraction of the speed diverges.
     """
 
@@ -100,6 +102,7 @@ class EnvTask:
     curvature: tuple[np.ndarray, np.ndarray]
     observe_xi: int
     observe_state: bool
+    info: bool = True
     max_slip_ratio: float = 0.1
 
     @property
@@ -109,8 +112,9 @@ class EnvTask:
 
     @property
     def row_width(self) -> int:
-        """Length of a row of :attr:`EnvBatch.obs`: the observation, the state twice, the output point."""
-        return self.observation_size + 2 * self.vehicle.n + 2
+        """Length of a row of :attr:`EnvBatch.obs`: the observation, then with :attr:`info` the state
+        twice and the output point."""
+        return self.observation_size + (2 * self.vehicle.n + 2 if self.info else 0)
 
 
 #: The batch's arrays a caller may give (:class:`EnvBatch`'s ``shared``): what a vector env reads
@@ -164,7 +168,8 @@ class EnvBatch:
         timestep = plant.model.opt.timestep
         self.config = np.array([timestep, task.period, vehicle.input_limit, *task.weights, task.time_limit])
         substeps = max(1, round(task.period / timestep))
-        self.flags = np.array([plant.mode, substeps, task.observe_xi, int(task.observe_state), 0], dtype=np.int64)
+        flags = [plant.mode, substeps, task.observe_xi, int(task.observe_state), int(task.info), 0]
+        self.flags = np.array(flags, dtype=np.int64)
         self.use(plant)
 
     def use(self, plant: Plant) -> None:

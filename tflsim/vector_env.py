@@ -120,6 +120,7 @@ class PathFollowingVectorEnv(VectorEnv):
             curvature=curvature_table(self.path),
             observe_xi=r,
             observe_state=False,
+            info=False,
         )
         limit = self.vehicle.input_limit
         self.single_action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
