@@ -293,7 +293,8 @@ class Vehicle:
         )
 
     def drifts_and_outputs(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``f(x)`` and ``h(x)`` at many states at once (a batch of starts: ~10 us a state one by one).
+        """``f(x)`` and ``h(x)`` at many states at once (a vector env's restarts): one vectorised call,
+        or for up to 16 finite states one Python-float call each (~2 us a state).
 
         Args:
           x: states, shape (k, n).
@@ -305,7 +306,9 @@ class Vehicle:
         if x.ndim != 2 or x.shape[1] != self.n:
             raise ValueError(f"states must be (k, {self.n}): one row per state, got shape {x.shape}")
         count, params = x.shape[0], list(self.params.values())
-        if count <= _FEW_STATES:  # state by state in Python floats: numpy's ~1 us an operation costs more
+        # State by state in Python floats where numpy's ~1 us an operation costs more (and only
+        # finite states: math raises where numpy gives NaN).
+        if count <= _FEW_STATES and np.isfinite(x).all():
             one = _lambdified_elements(self.spec, "math")
             table = np.array([[*f, *h] for f, h in (one(state, params) for state in x.tolist())], dtype=float)
             table = table.reshape(count, self.n + 2)

@@ -19,6 +19,7 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+from numba.extending import register_jitable
 
 from paths import projection
 from paths.analytic import Circle, Sine
@@ -166,11 +167,17 @@ def eval3(p, u, seg):
     return dx, dy, ddx, ddy, 0.0, a / w**3 * math.sin(u / w)
 
 
-_newton_steps = numba.njit(nogil=True, cache=True, inline="always")(projection.newton_steps)
-_beyond = numba.njit(nogil=True, cache=True, inline="always")(projection.beyond)
-_signed_distance = numba.njit(nogil=True, cache=True, inline="always")(projection.signed_distance)
-travelled = numba.njit(nogil=True, cache=True, inline="always")(projection.travelled)
-_bracketed_steps = numba.njit(nogil=True, cache=True, inline="always")(projection.bracketed_steps)
+# Functions holding code of paths/projection.py are not cached here: numba's cache would not notice
+# that file change. They are inlined into the generated modules, whose key covers it
+# (tflsim.compiled_loop.generated); called from Python (tests) they compile afresh.
+_newton_steps = numba.njit(nogil=True, inline="always")(projection.newton_steps)
+_beyond = numba.njit(nogil=True, inline="always")(projection.beyond)
+_signed_distance = numba.njit(nogil=True, inline="always")(projection.signed_distance)
+travelled = numba.njit(nogil=True, inline="always")(projection.travelled)
+_bracketed_steps = numba.njit(nogil=True, inline="always")(projection.bracketed_steps)
+# What bracketed_steps calls, compiled where it is compiled (inlined: distance_slope takes a function).
+register_jitable(inline="always")(projection.sample_bracket)
+register_jitable(inline="always")(projection.distance_slope)
 
 
 @numba.njit(nogil=True, cache=True, inline="always")
@@ -194,7 +201,7 @@ def eval2_at(p, u):
     return eval2(p, u, segment_of(p.breaks, u))
 
 
-@numba.njit(nogil=True, cache=True)
+@numba.njit(nogil=True, inline="always")  # not cached: see _newton_steps
 def cold_project(p, y1, y2):
     """:func:`paths.projection.cold_project` (the same numbers): (u, segment, signed distance,
     at_end, found). The samples near ``(y1, y2)`` are found by looking at each (a few thousand
@@ -245,7 +252,7 @@ def cold_project(p, y1, y2):
     return u, seg, _signed_distance(y1, y2, x, yy, dx, dy, at_end), at_end, True
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(nogil=True, inline="always")  # not cached: see _newton_steps
 def newton(p, y1, y2, u, seg):
     """:func:`paths.projection.newton`: (u, segment, signed distance, at_end, converged)."""
     # One Newton loop per kind: the kind's branch inside the loop cost ~60 ns a projection.
@@ -351,7 +358,7 @@ def frames_at(p, s, out):
 FOOT_U, FOOT_SEGMENT, FOOT_DISTANCE, FOOT_AT_END, FOOT_S, FOOT_FOUND = range(6)
 
 
-@numba.njit(nogil=True, cache=True)
+@numba.njit(nogil=True, inline="always")  # not cached: see _newton_steps
 def project_from_many(p, y, u0, seg0, out):
     """:func:`paths.projection.project_from` of points ``y`` (k, 2), m, from feet ``(u0, seg0)``
     (k,): Newton, else the cold search (at once where ``seg0[i] < 0``: no foot to start from); into

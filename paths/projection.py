@@ -14,7 +14,6 @@ import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numba.extending import register_jitable
 from scipy.optimize import minimize_scalar
 
 if TYPE_CHECKING:
@@ -229,7 +228,6 @@ def cold_project(path: Path, y1: float, y2: float) -> Projection:
     return Projection(u, seg, signed_distance(y1, y2, x, yy, dx, dy, at_end), (x, yy), at_end, path)
 
 
-@register_jitable  # called by bracketed_steps in numba too
 def sample_bracket(sample_u, i: int, closed: bool, period: float) -> tuple[float, float]:
     """The parameters of sample ``i``'s neighbours (no farther than them, it has a local minimum of
     the distance between them), across the start of a closed path; written once for Python and numba."""
@@ -241,7 +239,6 @@ def sample_bracket(sample_u, i: int, closed: bool, period: float) -> tuple[float
     return sample_u[max(i - 1, 0)], sample_u[min(i + 1, last)]
 
 
-@register_jitable(inline="always")  # called by bracketed_steps in numba too (inlined: it takes a function)
 def distance_slope(eval2_at, geometry, y1: float, y2: float, v: float) -> tuple[float, float, float]:
     """d/du and d2/du2 of |r - y|^2 / 2, and |r - y|^2, at ``v`` (``eval2_at(geometry, v)``: the
     path's (x, y, x', y', x'', y'') at any parameter); written once for Python and numba."""

@@ -9,10 +9,9 @@ from scipy.optimize import minimize_scalar
 
 from paths import Circle, Sine, get_path, spline_through
 from paths.compiled import cold_project as compiled_cold_project
-from paths.compiled import frames_at, path_data
+from paths.compiled import frames_at, path_data, project_from_many
 from paths.compiled import u_at as compiled_u_at
 from paths.projection import cold_project, project_from
-from tflsim.env_batch import project_points
 
 
 def brute_force_distance(path, y: np.ndarray) -> float:
@@ -100,7 +99,8 @@ def test_compiled_cold_search_gives_pythons_numbers_on_the_named_paths(name):
     reach = min(path.tube_radius, 0.3 * path.length)
     points = frame["point"] + rng.uniform(-1.5, 1.5, (150, 1)) * reach * frame["N"]  # in, at and past the tube
     far = path.position(np.array([0.0, path.length])) + np.array([[-3.0, 2.0], [2.0, -3.0]]) * reach
-    # It declines a start whose bracket shows no minimum inside (a branch's first or last sample), ~2 %.
+    # It declines a start whose bracket shows no minimum inside (a branch's first or last sample):
+    # a few points in a hundred here at most.
     assert assert_compiled_cold_search_is_pythons(path, [*points, *far]) <= 8
 
 
@@ -114,7 +114,8 @@ def test_compiled_cold_search_leaves_a_flat_distance_to_python():
 @pytest.mark.parametrize("name", ["indy", "indy-graph", "ontario", "sine", "circle"])
 def test_compiled_starts_are_pythons(name):
     """A vector env's restarts: the arc-length look-up gives the one-value route's numbers exactly;
-    the frames Path.frenet's to ~1e-11 m; the projections from the feet project_from's exactly."""
+    the frames Path.frenet's to ~1e-11 m; the projections from the feet project_from's exactly
+    (where the compiled cold search answers)."""
     path = get_path(name)
     data = path_data(path)
     rng = np.random.default_rng(6)
@@ -131,11 +132,12 @@ def test_compiled_starts_are_pythons(name):
     y = frenet["point"] + rng.uniform(-1.2, 1.2, (len(s), 1)) * reach * frenet["N"]
     u0, seg0 = frenet["u"], frenet["segment"]
     seg0[::7] = -1  # no foot: the cold search at once
-    feet = project_points(path, data, y, u=u0, segment=seg0)
-    for i in range(len(s)):
+    feet = np.empty((len(s), 6))
+    project_from_many(data, y, u0, seg0, feet)
+    for i, (u, segment, distance, at_end, arc, found) in enumerate(feet.tolist()):
         p = project_from(path, *y[i], float(u0[i]), int(seg0[i])) if seg0[i] >= 0 else cold_project(path, *y[i])
-        assert (feet.u[i], feet.segment[i], feet.distance[i], feet.at_end[i]) == (p.u, p.segment, p.distance, p.at_end)
-        assert feet.s[i] == p.s
+        if found:
+            assert (u, segment, distance, bool(at_end), arc) == (p.u, p.segment, p.distance, p.at_end, p.s)
 
 
 @SETTINGS

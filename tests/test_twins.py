@@ -205,3 +205,5 @@ def test_drifts_and_outputs_of_many_states_are_each_states(name, count):
     assert one_drift.shape == (1, vehicle.n) and one_output.shape == (1, 2)
     with pytest.raises(ValueError, match=r"states must be \(k, "):
         vehicle.drifts_and_outputs(states[0])
+    with np.errstate(all="ignore"):  # a diverged state: numbers (NaN, inf), not math's domain error
+        assert vehicle.drifts_and_outputs(np.full((2, vehicle.n), np.inf))[0].shape == (2, vehicle.n)

@@ -13,7 +13,7 @@ from models import PhysicsOptions
 from paths.projection import cold_project
 from tflsim import compiled_loop as loop
 from tflsim.compiled_env import TIME_LIMIT
-from tflsim.env_batch import EnvBatch, ShardedStep
+from tflsim.env_batch import EnvBatch, ShardedStep, project_points
 from tflsim.simulation import InitialCondition
 from tflsim.vector_env import PathFollowingVectorEnv, _outcome, _take_actions
 
@@ -185,6 +185,42 @@ def test_a_failed_warm_start_is_projected_cold_in_the_step_with_shards_as_with_o
     for (a, ra, ta, *_), (b, rb, tb, *_) in zip(*runs):
         assert np.array_equal(a, b) and np.array_equal(ra, rb) and np.array_equal(ta, tb)
     assert np.isfinite(runs[0][0][0]).all() and not runs[0][-1][2].any()  # it goes on from the cold foot
+
+
+def test_start_projections_fall_back_to_python_and_refuse_bad_feet():
+    envs = make(2, path="circle:radius=100")
+    envs.reset(seed=0)
+    task = envs.unwrapped._task
+    y = np.array([[60.0, 30.0], [0.0, 0.0]])  # the centre: the compiled cold search declines it
+    feet = project_points(task, y)
+    for i, point in enumerate(y):
+        p = cold_project(task.path, *point)
+        assert (feet.u[i], feet.segment[i], feet.distance[i], feet.at_end[i]) == (p.u, p.segment, p.distance, p.at_end)
+        assert feet.s[i] == p.s
+    with pytest.raises(ValueError, match="both u and segment"):
+        project_points(task, y, u=np.zeros(2))
+    with pytest.raises(ValueError, match="one value a point"):
+        project_points(task, y, u=np.zeros(3), segment=np.zeros(3, dtype=int))
+    with pytest.raises(ValueError, match="segments must be below"):
+        project_points(task, y, u=np.zeros(2), segment=np.array([0, 99]))
+
+
+def test_the_loops_cold_fallback_is_pythons_or_leaves_the_vehicle_to_python():
+    # follow_cold, where a warm start failed (compiled loop and env step): Python's cold foot and
+    # progress where the compiled search answers; nothing changed where it declines (handed back).
+    envs = make(2, path="circle:radius=100")
+    envs.reset(seed=0)
+    task = envs.unwrapped._task
+    circle = task.path
+    y = np.array([[60.0, 30.0], [0.0, 0.0]])
+    u_path, seg, dist, at_end = np.zeros(2), np.zeros(2, dtype=np.int64), np.zeros(2), np.zeros(2, dtype=bool)
+    progress, s_last = np.array([5.0, 5.0]), np.array([10.0, 10.0])
+    assert task.module.follow_cold(task.path_data, y, u_path, seg, dist, at_end, progress, s_last, 0)
+    cold = cold_project(circle, 60.0, 30.0)
+    assert (u_path[0], seg[0], dist[0], at_end[0]) == (cold.u, cold.segment, cold.distance, cold.at_end)
+    assert s_last[0] == cold.s and progress[0] == 5.0 + circle.travelled(10.0, cold.s)
+    assert not task.module.follow_cold(task.path_data, y, u_path, seg, dist, at_end, progress, s_last, 1)
+    assert (u_path[1], dist[1], progress[1], s_last[1]) == (0.0, 0.0, 5.0, 10.0)
 
 
 def _step_in_child(envs, connection):

@@ -52,7 +52,7 @@ MODE, SUBSTEPS, OBSERVE_XI, OBSERVE_STATE, INFO, FINISH = range(6)
 #: parameter and segment, at an open path's end (1/0), foot point (m), reward, code, slip (m/s).
 (T, ARC, PROGRESS, DIST, U_PATH, SEGMENT, AT_END, FOOT_X, FOOT_Y, REWARD, CODE, SLIP) = range(12)
 REPORT_WIDTH = SLIP + 1
-#: Added to env_step's count of cold projections when its row log is nearly full.
+#: Added to env_step's count of handed-back cold projections when its row log is nearly full.
 ROWS_FULL = 1 << 20
 #: Length of ``scratch`` (float64), the compiled step's work space (at least n + 1 and 14 + r).
 SCRATCH = 32
@@ -196,7 +196,7 @@ def env_step(
     """One control period of every running sub-environment (``code[i] == RUNNING``) under inputs
     ``u`` (N,) (clipped here to the input limit); in a fleet the others come to rest. Scores and
     observes each (a failed warm projection is followed by the cold one here), except those whose
-    cold search needs its Python part (rare): they get ``code[i] = NEEDS_COLD`` (the caller projects
+    cold search needs its Python part (rare on the named tracks): they get ``code[i] = NEEDS_COLD`` (the caller projects
     them cold, marks them ``pending`` and calls again with ``flags[FINISH]``).
     Returns their count, plus ``ROWS_FULL`` when ``rows`` has no room for the next step's two rows
     (the caller grows it).

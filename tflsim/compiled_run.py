@@ -209,7 +209,8 @@ class CompiledRun:
 
     def advance(self, k0: int, rows: np.ndarray, slot0: int) -> int:
         """Run from step ``k0`` while rows fit in ``rows`` (B, N, width), whose first slot is ``slot0``;
-        returns the next step (past ``k_end`` when done). Cold projections are done here."""
+        returns the next step (past ``k_end`` when done). The cold searches the compiled one declines
+        (its derivative-free part) are done here."""
         k_stop = min(self.k_end + 1, (slot0 + len(rows) - 1) * self.every + 1)
         k = self._call(k0, k_stop, rows, slot0)
         for i in np.flatnonzero(self.status == loop.NEEDS_COLD):
@@ -238,7 +239,8 @@ class CompiledRun:
         return self.run(table)
 
     def _cold(self, i: int) -> None:
-        """The cold search for vehicle ``i`` (its warm start failed), then its progress, as Rollout does."""
+        """Python's cold search for vehicle ``i`` (its warm start failed and the compiled search
+        declined), then its progress, as Rollout does."""
         p = cold_project(self.path, float(self.y[i, 0]), float(self.y[i, 1]))
         self.u_path[i], self.seg[i], self.dist[i], self.at_end[i] = p.u, p.segment, p.distance, p.at_end
         self.progress[i] += self.path.travelled(self.s_last[i], p.s)

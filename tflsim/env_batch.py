@@ -52,16 +52,29 @@ class Feet(NamedTuple):
 
 
 def project_points(
-    path: Path, data: PathData, y: np.ndarray, *, u: np.ndarray | None = None, segment: np.ndarray | None = None
+    task: EnvTask, y: np.ndarray, *, u: np.ndarray | None = None, segment: np.ndarray | None = None
 ) -> Feet:
-    """Projections of points ``y`` (k, 2), m: Newton from the feet ``(u, segment)`` (k,) where
-    given, else (or where it fails) the cold search, as :meth:`paths.Path.project` (compiled: ~1 us
-    a point from a nearby foot; scipy's part of the cold search, where needed, in Python)."""
+    """Projections of points ``y`` (k, 2), m, onto ``task``'s path: Newton from the feet ``(u,
+    segment)`` (k,) where given, else (or where it fails) the cold search, as
+    :meth:`paths.Path.project` does (compiled, ~1 us a point from a nearby foot; scipy's part of the
+    cold search, where it is needed, in Python).
+
+    Raises:
+      ValueError: only one of ``u`` and ``segment``, or either of another length than ``y``, or a
+        segment the path does not have.
+    """
     y = np.ascontiguousarray(y, dtype=float).reshape(-1, 2)
-    if u is None or segment is None:
+    if (u is None) != (segment is None):
+        raise ValueError("give the feet as both u and segment, or neither (the cold search)")
+    if u is None:
         u, segment = np.zeros(len(y)), np.full(len(y), -1, dtype=np.int64)
+    u, segment = np.ascontiguousarray(u, dtype=float), np.ascontiguousarray(segment, dtype=np.int64)
+    if u.shape != (len(y),) or segment.shape != (len(y),):
+        raise ValueError(f"u and segment need one value a point, {len(y)}, got shapes {u.shape} and {segment.shape}")
+    if np.any(segment >= len(task.path.breaks) - 1):
+        raise ValueError(f"segments must be below the path's {len(task.path.breaks) - 1} (or < 0: none)")
     out = np.empty((len(y), 6))
-    compiled_paths.project_from_many(data, y, np.asarray(u, dtype=float), np.asarray(segment, dtype=np.int64), out)
+    task.module.project_starts(task.path_data, y, u, segment, out)
     feet = Feet(
         out[:, compiled_paths.FOOT_U],
         out[:, compiled_paths.FOOT_SEGMENT].astype(np.int64),
@@ -70,7 +83,7 @@ def project_points(
         out[:, compiled_paths.FOOT_S],
     )
     for i in np.flatnonzero(out[:, compiled_paths.FOOT_FOUND] == 0.0):
-        p = cold_project(path, float(y[i, 0]), float(y[i, 1]))
+        p = cold_project(task.path, float(y[i, 0]), float(y[i, 1]))
         for column, value in zip(feet, (p.u, p.segment, p.distance, p.at_end, p.s)):
             column[i] = value
     return feet
@@ -216,7 +229,7 @@ class EnvBatch:
         if drifts is None or outputs is None:
             drifts, outputs = task.vehicle.drifts_and_outputs(x)
         if feet is None:
-            feet = project_points(task.path, task.path_data, outputs)
+            feet = project_points(task, outputs)
         if np.any(np.abs(feet.distance) >= task.path.tube_radius):  # before changing anything
             raise ValueError("a start is outside the path's tube; start closer")
         self.x[which], self.y[which] = x, outputs
@@ -233,7 +246,7 @@ class EnvBatch:
         """One control period of the running sub-environments under :attr:`u` (their rewards,
         codes and observations into :attr:`reward`, :attr:`code`, :attr:`obs`, :attr:`report`)."""
         handed_back = self._step_packed(self._table)
-        if handed_back:  # rare: cold projections, or a full row log
+        if handed_back:  # rare: a cold search the compiled one declined, or a full row log
             self._hand_back(handed_back)
 
     def _hand_back(self, handed_back: int) -> None:

@@ -14,6 +14,7 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -65,13 +66,12 @@ class InitialCondition:
         return place_beside(vehicle, frame, offset=self.offset, heading_offset=self.heading_offset)
 
 
-def place_beside(
-    vehicle: Vehicle, frame: Mapping[str, np.ndarray], *, offset: float, heading_offset: float
-) -> np.ndarray:
+def place_beside(vehicle: Vehicle, frame: Mapping[str, Any], *, offset: float, heading_offset: float) -> np.ndarray:
     """The state (n,) moving along a path where :meth:`paths.Path.frenet` gave ``frame`` (one arc
-    length's ``point``, ``T``, ``N`` (2,), m and unit, and ``kappa``, 1/m), shifted ``offset`` m along
-    ``N`` and turned ``heading_offset`` rad about its output point: :meth:`InitialCondition.resolve`
-    for frames looked up together (many starts: one vectorised look-up, not ~40 us each)."""
+    length's ``point``, ``T``, ``N`` (2,), m and unit, arrays or pairs, and ``kappa``, 1/m), shifted
+    ``offset`` m along ``N`` and turned ``heading_offset`` rad about its output point:
+    :meth:`InitialCondition.resolve` for frames looked up elsewhere (a vector env's restarts look up
+    all of theirs in one compiled call)."""
     heading = math.atan2(frame["T"][1], frame["T"][0])
     x = vehicle.state_on_path(frame["point"], heading, float(frame["kappa"]))
     x[:2] += offset * np.asarray(frame["N"])  # shift the whole vehicle sideways

@@ -167,7 +167,7 @@ class PathFollowingVectorEnv(VectorEnv):
         states = np.array(placed).reshape(len(which), self.vehicle.n)
         drifts, outputs = self.vehicle.drifts_and_outputs(states)
         u, segments = frames[:, compiled_paths.FRAME_U], frames[:, compiled_paths.FRAME_SEGMENT].astype(np.int64)
-        feet = project_points(self.path, self._task.path_data, outputs, u=u, segment=segments)
+        feet = project_points(self._task, outputs, u=u, segment=segments)
         return _Starts(states, drifts, outputs, feet)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
