@@ -39,6 +39,9 @@ def test_one_point_derivatives_are_the_vectorised_ones_bit_for_bit(name):
     for order in range(5):
         one = np.array([path._derivs(np.array(a), np.array(b), order) for a, b in zip(u, seg)])
         assert np.array_equal(one, path._derivs(u, seg, order)), f"order {order}"
+        # A few at once (up to FEW_VALUES) go point by point: the same numbers again, in their shape.
+        few = path._derivs(u[:6].reshape(2, 3), seg[:6].reshape(2, 3), order)
+        assert np.array_equal(few.reshape(6, order + 1, 2), one[:6]), f"order {order}, few"
 
 
 def test_remembered_arc_length_look_up_is_the_fresh_one():
