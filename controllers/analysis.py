@@ -76,6 +76,15 @@ class Report:
     gamma_star_points: list[list[float]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
+    def as_dict(self) -> dict[str, object]:
+        """The findings in plain values, as ``tflsim analyze --json`` prints them (the sampled points
+        on Gamma* and the system's name left out)."""
+        keys = (
+            "relative_degree", "relative_degree_uniform", "n_star", "transverse_controllable", "involutive",
+            "involutive_closure_rank", "verdict", "zero_dynamics_rows", "notes",
+        )  # fmt: skip
+        return {key: getattr(self, key) for key in keys}
+
 
 def numeric_function(exprs, x):
     """``exprs`` of the symbols ``x`` as a numpy function of a state (or a (n, k) batch)."""

@@ -58,6 +58,12 @@ class Controller:
     #: Vehicle names the law applies to; ``None``: every vehicle.
     applies_to: tuple[str, ...] | None = None
 
+    @classmethod
+    def describe(cls) -> dict[str, object]:
+        """The controller in plain values (``tflsim list controllers --json``): its registry name,
+        whether it is a TFL solution, and the first line of its docstring."""
+        return {"name": cls.name, "tfl": cls.is_tfl, "summary": (cls.__doc__ or "").strip().splitlines()[0]}
+
     def __init__(self, vehicle: Vehicle, path: Path) -> None:
         self.vehicle = vehicle
         self.path = path

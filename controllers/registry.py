@@ -58,12 +58,13 @@ def controller_defaults(name: str, vehicle: Vehicle, path: Path) -> dict[str, ob
     """Options the CLI and the benchmark add to ``name`` for ``vehicle`` on ``path``.
 
     TFL on a vehicle whose path constraint has no relative degree on the path (the
-    1-trailer, Section 4.4.3) becomes the approximate law of Remark 4.4.2
-    (``relative_degree=3``, flagged ``is_tfl = False``), with the path's graph form
-    where it has one, as the thesis does.
+    1-trailer, Section 4.4.3) becomes the approximate law of its spec's
+    ``approximate_relative_degree`` (Remark 4.4.2: 3, flagged ``is_tfl = False``), with the
+    path's graph form where it has one, as the thesis does.
     """
-    if name == "tfl" and vehicle.name == "trailer":
-        return {"relative_degree": 3, "implicit": "graph" if "graph" in path.implicit_kinds else "distance"}
+    degree = vehicle.spec.approximate_relative_degree
+    if name == "tfl" and degree is not None:
+        return {"relative_degree": degree, "implicit": "graph" if "graph" in path.implicit_kinds else "distance"}
     return {}
 
 

@@ -52,7 +52,9 @@ CAR = VehicleSpec(
     input=InputVar("steer_rate", "rad/s", "steering-angle rate x4'", limit_parameter="u_max"),
     parameters=(
         Parameter("v", 50.0, "m/s", "constant forward speed", nonzero=True),
-        Parameter("l", 15.0, "m", "wheelbase", lower=0.0),
+        # MuJoCo's chassis inertia falls below mjMINVAL under ~1e-5 m and its mass matrix turns
+        # singular above ~1e8 m: the range keeps a hundredfold from either.
+        Parameter("l", 15.0, "m", "wheelbase", lower=1e-3, upper=1e6, lower_open=False, upper_open=False),
         Parameter("u_max", 5.0, "rad/s", "steering-rate limit |u|", lower=0.0),
         Parameter(
             "max_steer",

@@ -1,9 +1,9 @@
 """sympy expressions printed as scalar Python source for numba, for loops that never return to Python.
 
-``lambdify`` gives Python functions: about 1 us per call even for a small law, which is
-the whole budget of a MuJoCo step. Here the same expressions (common subexpressions
+``lambdify`` gives Python functions, whose call overhead alone, even for a small law, is
+as much as a MuJoCo step. Here the same expressions (common subexpressions
 eliminated, nothing simplified) are printed as plain scalar code over ``math`` that
-numba compiles inside other compiled code (:mod:`tflsim.compiled_loop`).
+numba compiles inside other compiled code (:mod:`tflsim.kernels.closed_loop`).
 """
 
 from __future__ import annotations

@@ -185,9 +185,9 @@ def shards(count: int, *, threads: int, model_size: int) -> list[np.ndarray]:
     vehicles, as many as a multiple of ``threads`` (each thread steps the same number), at least
     ``threads`` (but one vehicle each at most): a list of index arrays, in order.
 
-    Why not one model a thread: MuJoCo's step costs ~15 % more a vehicle at 1,000 vehicles a model
-    than at 250, ~30 % more at 5,000 (its arrays outgrow the core's cache), while a model's own
-    cost a step, ~1 us, is shared by its vehicles.
+    Why not one model a thread: MuJoCo's step costs more a vehicle in a model of thousands of
+    vehicles than in one of a few hundred (its arrays outgrow the core's cache), while a model's
+    own cost a step is shared by its vehicles.
 
     Raises:
       ValueError: a count, ``threads`` or ``model_size`` below 1.

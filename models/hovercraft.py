@@ -102,8 +102,8 @@ HOVERCRAFT = VehicleSpec(
     input=InputVar("yaw_torque", "N m", "yaw torque on inertia m33", limit_parameter="u_max"),
     parameters=(
         Parameter("v", 10.0, "m/s", "surge and sway speed (path speed is sqrt(2) v)", nonzero=True),
-        Parameter("m11", 1.0, "kg", "mass, surge and sway (m11 = m22)", lower=0.0),
-        Parameter("m33", 1.0, "kg m^2", "yaw inertia", lower=0.0),
+        Parameter("m11", 1.0, "kg", "mass, surge and sway (m11 = m22)", lower=1e-9, lower_open=False),
+        Parameter("m33", 1.0, "kg m^2", "yaw inertia", lower=1e-9, lower_open=False),
         Parameter("d11", 0.0, "kg/s", "surge damping (cancelled by u1)", lower=0.0, lower_open=False),
         Parameter("d22", 0.0, "kg/s", "sway damping (cancelled by u2)", lower=0.0, lower_open=False),
         Parameter("d33", 0.0, "kg m^2/s", "yaw damping", lower=0.0, lower_open=False),

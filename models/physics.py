@@ -93,7 +93,7 @@ def skip_idle_stages(model: mujoco.MjModel) -> mujoco.MjModel:
     damping or gravity compensation anywhere, no flex, no plugin, no fluid (``density`` and
     ``viscosity`` 0) and no ``mjcb_passive`` callback when the model is built (one installed later
     is not called for it). The vehicles are idle: skipping the stage leaves every number the
-    same, bit for bit (tested), and makes ``mj_step`` ~10 % cheaper for them.
+    same, bit for bit (tested), and makes ``mj_step`` cheaper for them.
     """
     idle = (
         not any(np.any(getattr(model, name)) for name in _PASSIVE_FIELDS)

@@ -127,6 +127,9 @@ class VehicleSpec:
         (``tflsim analyze``'s default).
       state_bounds: state name -> (lower, upper) parameter names or numbers;
         outside them the model is invalid (the car's steering angle).
+      approximate_relative_degree: where the path constraint has no relative degree on the path
+        (TFL is not solvable), the relative degree of the approximate law used instead (the
+        1-trailer's 3, Remark 4.4.2); ``None``: TFL applies as it is.
     """
 
     name: str
@@ -148,10 +151,26 @@ class VehicleSpec:
     on_path: Callable[[Mapping[str, float], tuple[float, float], float, float], tuple[float, ...]]
     analysis_path: str
     state_bounds: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+    approximate_relative_degree: int | None = None
 
     @property
     def state_names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.states)
+
+    def describe(self) -> dict[str, object]:
+        """The vehicle in plain values (``tflsim list --json``): name, title, source, its states and
+        input with units, and each parameter's default, unit, valid range and description."""
+        return {
+            "name": self.name,
+            "title": self.title,
+            "source": self.source,
+            "states": [f"{s.name} [{s.unit}] {s.description}" for s in self.states],
+            "input": f"{self.input.name} [{self.input.unit}]",
+            "parameters": {
+                p.name: {"default": p.default, "unit": p.unit, "range": p.valid_range, "description": p.description}
+                for p in self.parameters
+            },
+        }
 
     def parameter(self, name: str) -> Parameter:
         """The declaration of parameter ``name``."""
@@ -171,7 +190,7 @@ class VehicleSpec:
 
 def _symbol_for(p: Parameter) -> sp.Symbol:
     # Sign assumptions from the valid range let sympy simplify sqrt(l**2) etc.
-    if p.lower >= 0 and (p.lower_open or p.nonzero):
+    if p.lower > 0 or (p.lower == 0 and (p.lower_open or p.nonzero)):
         return sp.Symbol(p.name, positive=True)
     if p.lower >= 0:
         return sp.Symbol(p.name, nonnegative=True)
@@ -197,7 +216,7 @@ def _lambdified(spec: VehicleSpec) -> Callable[..., Any]:
 
 
 #: Up to this many states, :meth:`Vehicle.drifts_and_outputs` goes state by state (a vector env
-#: restarting a few cars: ~2 us a state, against ~60 us a call vectorised).
+#: restarting a few cars), where numpy's overhead a call outweighs vectorising.
 _FEW_STATES = 16
 
 
@@ -294,7 +313,7 @@ class Vehicle:
 
     def drifts_and_outputs(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``f(x)`` and ``h(x)`` at many states at once (a vector env's restarts): one vectorised call,
-        or for up to 16 finite states one Python-float call each (~2 us a state).
+        or for up to 16 finite states one Python-float call each.
 
         Args:
           x: states, shape (k, n).
@@ -306,7 +325,7 @@ class Vehicle:
         if x.ndim != 2 or x.shape[1] != self.n:
             raise ValueError(f"states must be (k, {self.n}): one row per state, got shape {x.shape}")
         count, params = x.shape[0], list(self.params.values())
-        # State by state in Python floats where numpy's ~1 us an operation costs more (and only
+        # State by state in Python floats where numpy's overhead an operation costs more (and only
         # finite states: math raises where numpy gives NaN).
         if count <= _FEW_STATES and np.isfinite(x).all():
             one = _lambdified_elements(self.spec, "math")

@@ -22,8 +22,8 @@ from models.spec import VehicleSpec
 def _joint_matrix(
     name: str, state_names: tuple[str, ...], expressions: tuple[str, ...]
 ) -> tuple[tuple[float, ...], ...]:
-    """Rows of P (joint positions = P @ x) from the joint expressions; cached, since sympy takes
-    ~1.4 ms here and every model build (a run, a recording, an env) asks for the same table."""
+    """Rows of P (joint positions = P @ x) from the joint expressions; cached, since sympy is slow
+    at it and every model build (a run, a recording, an env) asks for the same table."""
     symbols = [sp.Symbol(s) for s in state_names]
     rows = []
     for expr in expressions:

@@ -58,7 +58,9 @@ TRAILER = VehicleSpec(
     input=InputVar("yaw_rate", "rad/s", "tractor heading rate x3'", limit_parameter="u_max"),
     parameters=(
         Parameter("v", 5.0, "m/s", "constant tractor speed", nonzero=True),
-        Parameter("L", 10.0, "m", "hitch-to-trailer-axle length", lower=0.0),
+        # Under ~1e-5 m MuJoCo refuses the scaled drawing (its inertia below mjMINVAL, then its geoms
+        # degenerate): the range keeps a hundredfold from it.
+        Parameter("L", 10.0, "m", "hitch-to-trailer-axle length", lower=1e-3, lower_open=False),
         Parameter("u_max", 5.0, "rad/s", "tractor yaw-rate limit |u|", lower=0.0),
     ),
     dynamics=dynamics,
@@ -77,4 +79,6 @@ TRAILER = VehicleSpec(
     typical_manoeuvre=TypicalManoeuvre(amplitude=0.1, shapes_state=False),
     on_path=on_path,
     analysis_path="sine",
+    # Its path constraint has no relative degree on the path (Corollary 3.3.5): the law of Remark 4.4.2.
+    approximate_relative_degree=3,
 )
