@@ -7,6 +7,7 @@
 """
 
 from paths.analytic import Circle, Sine
+from paths.curve import Curve
 from paths.fitting import spline_through
 from paths.graph import GraphSpline
 from paths.implicit import Implicit
@@ -19,6 +20,7 @@ from paths.validation import PathError
 __all__ = [
     "NAMED",
     "Circle",
+    "Curve",
     "GraphSpline",
     "Implicit",
     "Path",

@@ -52,7 +52,7 @@ class Circle(Path):
             out[..., m, 1] = scale * np.sin(angle + m * math.pi / 2)
         return out
 
-    def _eval2(self, u: float, segment: int) -> tuple[float, float, float, float, float, float]:
+    def eval2(self, u: float, segment: int) -> tuple[float, float, float, float, float, float]:
         w = self.direction / self.radius
         angle = self.start_angle + w * u
         c, s = math.cos(angle), math.sin(angle)
@@ -67,7 +67,7 @@ class Circle(Path):
         )
 
     def _eval3(self, u: float, segment: int) -> tuple[float, ...]:
-        x, y, dx, dy, ddx, ddy = self._eval2(u, segment)
+        x, y, dx, dy, ddx, ddy = self.eval2(u, segment)
         w2 = (self.direction / self.radius) ** 2
         return x, y, dx, dy, ddx, ddy, -w2 * dx, -w2 * dy
 
@@ -119,7 +119,7 @@ class Sine(Path):
             out[..., m, 1] = a * w**-m * np.cos(u / w + m * math.pi / 2)
         return out
 
-    def _eval2(self, u: float, segment: int) -> tuple[float, float, float, float, float, float]:
+    def eval2(self, u: float, segment: int) -> tuple[float, float, float, float, float, float]:
         a, w = self.amplitude, self.w
         c, s = math.cos(u / w), math.sin(u / w)
         return u, a * c, 1.0, -a / w * s, 0.0, -a / (w * w) * c
@@ -139,5 +139,5 @@ class Sine(Path):
         a, w = self.amplitude, self.w
         c, s = math.cos(y1 / w), math.sin(y1 / w)
         valid = self.breaks[0] <= y1 <= self.breaks[-1]
-        segment = int(self._segment_of(np.array(y1)))
+        segment = int(self.segment_of(np.array(y1)))
         return graph_jet(y2, a * c, -a / w * s, -a / w**2 * c, a / w**3 * s), valid, segment

@@ -41,7 +41,7 @@ class PathData(NamedTuple):
       cheb: (k, m) Chebyshev series of s on each table interval.
       segment_table: (segments + 1,) the table interval each segment starts in (a start for the search).
       table_segment: (k,) the segment each table interval lies in.
-      sample_u, sample_xy: (k,) and (k, 2) the cold search's samples (:attr:`Path._samples`), m.
+      sample_u, sample_xy: (k,) and (k, 2) the cold search's samples (:attr:`Path.samples`), m.
       closed: 1 for a loop. period: of ``u``. length: m. tube_radius: m. max_spacing: between
         neighbouring samples, m.
     """
@@ -81,31 +81,32 @@ def path_data(path: Path) -> PathData:
     else:
         raise TypeError(
             f"path {path.name!r} ({type(path).__name__}) has no compiled geometry; "
-            "run it with tflsim.simulation.simulate, or fit it as a spline (paths.fitting)"
+            "run it with tflsim.runs.simulation.simulate, or fit it as a spline (paths.fitting)"
         )
+    table, samples = path.arc_length_table, path.samples
     return PathData(
         kind,
         params,
         np.ascontiguousarray(path.breaks, dtype=float),
         coefficients,
-        np.ascontiguousarray(path._table_u),
-        np.ascontiguousarray(path._table_s),
-        np.ascontiguousarray(path._cheb),
-        np.searchsorted(path._table_u, path.breaks).astype(np.int64),
-        np.ascontiguousarray(path._table_seg, dtype=np.int64),
-        np.ascontiguousarray(path._samples.u, dtype=float),
-        np.ascontiguousarray(path._samples.xy, dtype=float),
+        np.ascontiguousarray(table.u),
+        np.ascontiguousarray(table.s),
+        np.ascontiguousarray(table.chebyshev),
+        np.searchsorted(table.u, path.breaks).astype(np.int64),
+        np.ascontiguousarray(table.segment, dtype=np.int64),
+        np.ascontiguousarray(samples.u, dtype=float),
+        np.ascontiguousarray(samples.xy, dtype=float),
         int(path.closed),
         float(path.period),
         float(path.length),
         float(path.tube_radius),
-        float(path._samples.max_spacing),
+        float(samples.max_spacing),
     )
 
 
 @numba.njit(nogil=True, cache=True, inline="always")
 def _polynomial2(p, u, seg):
-    # Indexed in place: a view (p.coefficients[seg]) costs its reference counting, ~50 ns here.
+    # Indexed in place: a view (p.coefficients[seg]) would cost its reference counting.
     c = p.coefficients
     t = u - p.breaks[seg]
     px, py = c[seg, 0, 0], c[seg, 0, 1]
@@ -138,7 +139,7 @@ def _sine2(p, u, seg):
 
 @numba.njit(nogil=True, cache=True, inline="always")
 def eval2(p, u, seg):
-    """(x, y, x', y', x'', y'') at ``u`` in ``seg``: the paths' ``_eval2``."""
+    """(x, y, x', y', x'', y'') at ``u`` in ``seg``: the paths' :meth:`Path.eval2`."""
     if p.kind == POLYNOMIAL:
         return _polynomial2(p, u, seg)
     if p.kind == CIRCLE:
@@ -169,13 +170,15 @@ def eval3(p, u, seg):
 
 # Functions holding code of paths/projection.py are not cached here: numba's cache would not notice
 # that file change. They are inlined into the generated modules, whose key covers it
-# (tflsim.compiled_loop.generated); called from Python (tests) they compile afresh.
+# (tflsim.kernels.closed_loop.generated); called from Python (tests) they compile afresh.
 _newton_steps = numba.njit(nogil=True, inline="always")(projection.newton_steps)
 _beyond = numba.njit(nogil=True, inline="always")(projection.beyond)
 _signed_distance = numba.njit(nogil=True, inline="always")(projection.signed_distance)
 travelled = numba.njit(nogil=True, inline="always")(projection.travelled)
 _bracketed_steps = numba.njit(nogil=True, inline="always")(projection.bracketed_steps)
 # What bracketed_steps calls, compiled where it is compiled (inlined: distance_slope takes a function).
+# canonical not inlined in numba IR: its inlining warns of the branches that reassign u and seg.
+register_jitable(projection.canonical)
 register_jitable(inline="always")(projection.sample_bracket)
 register_jitable(inline="always")(projection.distance_slope)
 
@@ -195,7 +198,7 @@ def segment_of(breaks, u):
 
 @numba.njit(nogil=True, cache=True)
 def eval2_at(p, u):
-    """:meth:`Path._eval2_at`: :func:`eval2` at any ``u`` (wrapped on a loop), finding its segment."""
+    """:meth:`Path.eval2_at`: :func:`eval2` at any ``u`` (wrapped on a loop), finding its segment."""
     if p.closed:
         u = p.breaks[0] + (u - p.breaks[0]) % p.period
     return eval2(p, u, segment_of(p.breaks, u))
@@ -205,7 +208,7 @@ def eval2_at(p, u):
 def cold_project(p, y1, y2):
     """:func:`paths.projection.cold_project` (the same numbers): (u, segment, signed distance,
     at_end, found). The samples near ``(y1, y2)`` are found by looking at each (a few thousand
-    on the named paths, a few us) where Python asks a KD-tree. Not found (nothing changed) where a
+    on the named paths) where Python asks a KD-tree. Not found (nothing changed) where a
     start's refinement needs the derivative-free search: rare; the caller runs the Python one."""
     xy, sample_u = p.sample_xy, p.sample_u
     count = xy.shape[0]
@@ -230,6 +233,12 @@ def cold_project(p, y1, y2):
                 continue
             if i < last and not d2 <= (xy[i + 1, 0] - y1) ** 2 + (xy[i + 1, 1] - y2) ** 2:
                 continue
+            # A loop's first and last samples are neighbours too: a run through the seam is one.
+            wrapped = count - 1 if i == 0 else 0 if i == count - 1 else -1
+            if p.closed and wrapped >= 0:
+                d2_wrapped = (xy[wrapped, 0] - y1) ** 2 + (xy[wrapped, 1] - y2) ** 2
+                if d2_wrapped <= within and not d2 <= d2_wrapped:
+                    continue
             lo, hi = projection.sample_bracket(sample_u, i, p.closed, p.period)
             u, dist2, _, _, settled = _bracketed_steps(eval2_at, p, y1, y2, lo, hi, sample_u[i])
             if not settled:
@@ -237,8 +246,7 @@ def cold_project(p, y1, y2):
             if not started or dist2 < best2:
                 best_u, best2, started = u, dist2, True
         k = last + 1
-    # Path._wrap_u's: into the period on a loop, onto the path on an open one.
-    u = p.breaks[0] + (best_u - p.breaks[0]) % p.period if p.closed else min(max(best_u, p.breaks[0]), p.breaks[-1])
+    u = best_u if p.closed else min(max(best_u, p.breaks[0]), p.breaks[-1])
     at_end = False
     if not p.closed:
         # Within rounding of an end, the end it is (and the distance is |y - end|).
@@ -246,7 +254,7 @@ def cold_project(p, y1, y2):
         for end in (p.breaks[0], p.breaks[-1]):
             if abs(u - end) <= tolerance:
                 u, at_end = end, True
-    seg = segment_of(p.breaks, u)
+    u, seg = projection.canonical(p.breaks, p.closed, p.period, u, segment_of(p.breaks, u))
     x, yy, dx, dy, _, _ = eval2(p, u, seg)
     at_end = at_end and _beyond(y1, y2, x, yy, dx, dy)
     return u, seg, _signed_distance(y1, y2, x, yy, dx, dy, at_end), at_end, True
@@ -255,7 +263,7 @@ def cold_project(p, y1, y2):
 @numba.njit(nogil=True, inline="always")  # not cached: see _newton_steps
 def newton(p, y1, y2, u, seg):
     """:func:`paths.projection.newton`: (u, segment, signed distance, at_end, converged)."""
-    # One Newton loop per kind: the kind's branch inside the loop cost ~60 ns a projection.
+    # One Newton loop per kind: the kind's branch inside the loop would be taken at every iteration.
     if p.kind == POLYNOMIAL:
         u, seg, at_end, converged, x, yy, dx, dy = _newton_steps(
             _polynomial2, p, p.breaks, p.closed, p.period, y1, y2, u, seg
@@ -293,8 +301,8 @@ def s_at(p, u, seg):
     """:meth:`Path.s_at`: arc length (m) at ``u`` in segment ``seg``, in [0, length) on a closed path."""
     table = p.table_u
     # The table's interval from the segment's first, walked to (searchsorted(side="right") - 1,
-    # clamped): a segment holds a few intervals, where a binary search over the whole table had
-    # cost ~60 ns a call.
+    # clamped): a segment holds a few intervals, fewer steps than a binary search over the whole
+    # table.
     last = len(table) - 2
     j = min(max(p.segment_table[seg], 0), last)
     while j < last and table[j + 1] <= u:
@@ -401,7 +409,7 @@ def distance_jet(p, u, seg, d, jet):
     and returns the curvature there (1/m)."""
     dx, dy, ddx, ddy, dddx, dddy = eval3(p, u, seg)
     kappa, c, q, tx, ty, speed2, c2 = second_order_jet(dx, dy, ddx, ddy, d, jet)
-    # Products for the powers: numba's pow costs ten times a multiply (results agree to 1e-16).
+    # Products for the powers: numba's pow is much slower than a multiply (results agree to 1e-16).
     dkappa = ((dx * dddy - dy * dddx) * speed2 - 3.0 * c2 * (dx * ddx + dy * ddy)) / (speed2 * speed2 * speed2)
     nx, ny = -ty, tx
     a = dkappa / (c * c * c)

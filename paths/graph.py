@@ -67,7 +67,7 @@ class GraphSpline(PolynomialPath):
     def _kind_jet(self, y1: float, y2: float, kind: str) -> tuple[list[float], bool, int]:
         """alpha_i = y2 - p_i(y1): the polynomial of the knot interval holding y1 (bumpless
         switching: the spline is C^3, so the jet is continuous across knots)."""
-        i = int(self._segment_of(np.array(y1)))
+        i = int(self.segment_of(np.array(y1)))
         t = y1 - self._knot_list[i]
         p = d1 = d2 = d3 = 0.0
         for a in self._descending[i]:  # Horner, carrying three derivatives

@@ -2,12 +2,13 @@
 
 A subclass supplies the segment breakpoints of its own parameter ``u`` and the
 derivatives of the position in ``u``: :meth:`Path._derivs` (vectorised) and the
-scalar fast paths :meth:`Path._eval2` (projection) and :meth:`Path._eval3` (the
-implicit function's jet). Everything else is here: an arc-length table (adaptive
-Gauss-Legendre, then a Chebyshev series per interval for O(1) look-ups),
+scalar fast paths :meth:`Path.eval2` (projection) and :meth:`Path._eval3` (the
+implicit function's jet). Everything else is here: arc length (:class:`paths.arc_length.ArcLength`:
+a table, adaptive Gauss-Legendre, then a Chebyshev series per interval for O(1) look-ups),
 positions and derivatives in arc length ``s``, curvature and its derivatives,
 the tube radius, and the entry points of projection (:mod:`paths.projection`)
-and of the implicit functions (:mod:`paths.implicit`).
+and of the implicit functions (:mod:`paths.implicit`). A path is a
+:class:`paths.curve.Curve`, the interface projection is written against.
 """
 
 from __future__ import annotations
@@ -15,49 +16,24 @@ from __future__ import annotations
 import bisect
 import functools
 import math
-from typing import NamedTuple
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from paths import projection as _projection
+from paths.arc_length import ArcLength
+from paths.curve import Samples
 from paths.frenet import arc_length_derivatives, frenet
 from paths.implicit import Implicit, distance_jet
 from paths.projection import Projection
 
-#: Up to this many values, the vectorised look-ups go value by value in Python floats (the same
-#: numbers as one value's): numpy costs ~1 us an operation whatever the size, and an arc-length
-#: inversion takes ~250 of them, against ~9 us a value by the one-value route.
-FEW_VALUES = 16
-_GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(10)
-_CHEB_POINTS = 16
-_CHEB_NODES = np.cos(np.pi * (np.arange(_CHEB_POINTS) + 0.5) / _CHEB_POINTS)
-_CHEB_FROM_VALUES = np.linalg.inv(np.polynomial.chebyshev.chebvander(_CHEB_NODES, _CHEB_POINTS - 1))
 
-
-class Samples(NamedTuple):
-    """Points evenly spaced in arc length, for the cold search and for polylines.
-
-    Attributes:
-      s, u, segment: (k,) arc length (m), parameter and segment of each sample.
-      xy: (k, 2) positions, m.
-      tree: KD-tree on ``xy``.
-      max_spacing: the largest distance between neighbouring samples, m.
-    """
-
-    s: np.ndarray
-    u: np.ndarray
-    segment: np.ndarray
-    xy: np.ndarray
-    tree: cKDTree
-    max_spacing: float
-
-
-class Path:
+class Path(ArcLength):
     """A plane curve parametrised segment-wise by ``u``, exposed in arc length ``s``.
 
     Subclasses call ``super().__init__(breaks=..., closed=..., name=...)`` and
-    implement :meth:`_derivs` and :meth:`_eval2` (and, for speed, :meth:`_eval3`).
+    implement :meth:`_derivs` and :meth:`eval2` (and, for speed, :meth:`_eval3` and
+    :meth:`eval2_many`). A path implements :class:`paths.curve.Curve`.
     """
 
     def __init__(self, *, breaks: np.ndarray, closed: bool, name: str) -> None:
@@ -67,62 +43,11 @@ class Path:
         self.name = name
         self.closed = closed
         self.breaks = breaks
-        self._breaks_list = breaks.tolist()
+        #: :attr:`breaks` as Python floats (scalar code indexes them one at a time).
+        self.breaks_list: list[float] = breaks.tolist()
         self.period = float(breaks[-1] - breaks[0])
         self._last_u_at: tuple[float, tuple[float, int]] = (math.nan, (math.nan, 0))  # see _u_at
         self._build_arc_length_table()
-
-    def _gauss(self, a: np.ndarray, b: np.ndarray, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Length, largest |curvature| and least speed on intervals [a, b] of segments ``seg``."""
-        half = 0.5 * (b - a)
-        nodes = np.concatenate([a[:, None], a[:, None] + half[:, None] * (1.0 + _GAUSS_NODES), b[:, None]], axis=1)
-        d = self._derivs(nodes, np.broadcast_to(seg[:, None], nodes.shape), 2)
-        speed = np.hypot(d[..., 1, 0], d[..., 1, 1])
-        kappa = np.abs(d[..., 1, 0] * d[..., 2, 1] - d[..., 1, 1] * d[..., 2, 0]) / speed**3
-        return half * (speed[:, 1:-1] @ _GAUSS_WEIGHTS), kappa.max(axis=1), speed.min(axis=1)
-
-    def _build_arc_length_table(self) -> None:
-        """Arc length at a refinement of the breakpoints fine enough for 10-point Gauss-Legendre.
-
-        Intervals are halved until the rule agrees with itself on the two halves to
-        1e-13 relative, so long segments with varying speed are integrated accurately.
-        """
-        a, b = self.breaks[:-1], self.breaks[1:]
-        seg = np.arange(len(a))
-        for _ in range(16):
-            whole, _, _ = self._gauss(a, b, seg)
-            mid = 0.5 * (a + b)
-            halves = self._gauss(a, mid, seg)[0] + self._gauss(mid, b, seg)[0]
-            bad = np.abs(whole - halves) > 1e-13 * np.abs(whole)
-            if not bad.any():
-                break
-            a = np.concatenate([a[~bad], a[bad], mid[bad]])
-            b = np.concatenate([b[~bad], mid[bad], b[bad]])
-            seg = np.concatenate([seg[~bad], seg[bad], seg[bad]])
-            order = np.argsort(a, kind="stable")
-            a, b, seg = a[order], b[order], seg[order]
-        length, kappa, speed = self._gauss(a, b, seg)
-        if not np.all(np.isfinite(speed)) or np.min(speed) <= 0:
-            raise ValueError(f"path {self.name!r}: the curve is not regular (zero speed: a cusp or repeated point)")
-        self._table_u = np.append(a, b[-1])
-        self._table_s = np.concatenate([[0.0], np.cumsum(length)])
-        self._table_seg = seg
-        self.length = float(self._table_s[-1])
-        self._segment_max_kappa = np.zeros(len(self.breaks) - 1)
-        np.maximum.at(self._segment_max_kappa, seg, kappa)
-        self._build_chebyshev_arc_length(a, b, seg)
-
-    def _build_chebyshev_arc_length(self, a: np.ndarray, b: np.ndarray, seg: np.ndarray) -> None:
-        """s on each table interval as a Chebyshev series in z in [-1, 1]: the integral of
-        the speed's interpolant at 16 Chebyshev points, for O(1) look-ups."""
-        half = 0.5 * (b - a)
-        nodes = a[:, None] + half[:, None] * (1.0 + _CHEB_NODES)
-        d = self._derivs(nodes, np.broadcast_to(seg[:, None], nodes.shape), 1)
-        speed_series = np.hypot(d[..., 1, 0], d[..., 1, 1]) @ _CHEB_FROM_VALUES.T
-        self._cheb = np.polynomial.chebyshev.chebint(speed_series, lbnd=-1, axis=1) * half[:, None]
-        self._cheb_lists = self._cheb.tolist()
-        self._table_u_list = self._table_u.tolist()
-        self._table_s_list = self._table_s.tolist()
 
     # -- what a subclass supplies -------------------------------------------------
 
@@ -130,136 +55,64 @@ class Path:
         """Derivatives ``[r, r', ..., r^(order)]`` in ``u``, shape (..., order + 1, 2)."""
         raise NotImplementedError
 
-    def _eval2(self, u: float, segment: int) -> tuple[float, float, float, float, float, float]:
-        """Scalar ``(x, y, x', y', x'', y'')`` at ``u`` in ``segment`` (projection's hot path)."""
+    def eval2(self, u: float, segment: int) -> tuple[float, float, float, float, float, float]:
+        """``(x, y, x', y', x'', y'')`` at ``u`` in ``segment``: position (m) and its first and
+        second derivatives in ``u``, as Python floats (projection's hot path)."""
         raise NotImplementedError
 
     def _eval3(self, u: float, segment: int) -> tuple[float, ...]:
         """Scalar ``(x, y, x', y', x'', y'', x''', y''')``; subclasses may specialise it."""
         return tuple(self._derivs(np.array(u), np.array(segment), 3).reshape(-1).tolist())
 
-    def _eval2_at(self, u: float) -> tuple[float, float, float, float, float, float]:
-        """:meth:`_eval2` at any ``u`` (wrapped on closed paths), finding its segment."""
+    def eval2_at(self, u: float) -> tuple[float, float, float, float, float, float]:
+        """:meth:`eval2` at any ``u`` (wrapped on closed paths), finding its segment."""
         if self.closed:
             u = self.breaks[0] + (u - self.breaks[0]) % self.period
-        seg = min(max(bisect.bisect_right(self._breaks_list, u) - 1, 0), len(self._breaks_list) - 2)
-        return self._eval2(u, seg)
+        seg = min(max(bisect.bisect_right(self.breaks_list, u) - 1, 0), len(self.breaks_list) - 2)
+        return self.eval2(u, seg)
 
-    def _eval2_many(self, u: np.ndarray, segment: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Vectorised ``r, r', r''``, each (k, 2); subclasses may specialise it for speed."""
+    def eval2_many(self, u: np.ndarray, segment: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position (m) and its first and second derivatives in ``u`` at ``u`` (k,) in segments
+        ``segment`` (k,): ``r, r', r''``, each (k, 2); subclasses may specialise it for speed."""
         d = self._derivs(u, segment, 2)
         return d[:, 0, :], d[:, 1, :], d[:, 2, :]
 
-    # -- parameter and arc length -------------------------------------------------
+    # -- parameter (its arc length: paths.arc_length) -----------------------------
 
-    def _segment_of(self, u: np.ndarray) -> np.ndarray:
+    def segment_of(self, u: np.ndarray) -> np.ndarray:
+        """The segments holding parameters ``u`` (...), by binary search, clamped to the segments."""
         return np.clip(np.searchsorted(self.breaks, u, side="right") - 1, 0, len(self.breaks) - 2)
 
-    def _segment_near(self, u: np.ndarray, segment: np.ndarray) -> np.ndarray:
+    _segment_of = segment_of  # the name tests/test_compiled_loop.py uses
+
+    def segment_near(self, u: np.ndarray, segment: np.ndarray) -> np.ndarray:
         """Segments holding ``u`` (wrapped), found by walking from ``segment``: O(1) per
-        query when the parameter moved little (a vehicle's step), unlike a binary search."""
-        segment = np.array(segment, dtype=int)
+        query when the parameter moved little (a vehicle's step), unlike a binary search.
+        A segment holds [its start, its end), the last one an open path's end too, as
+        :func:`paths.projection.canonical` and :meth:`segment_of`."""
+        segment = np.clip(np.array(segment, dtype=int), 0, len(self.breaks) - 2)
         last = len(self.breaks) - 2
         for _ in range(4):
-            below = u < self.breaks[segment]
-            above = u > self.breaks[segment + 1]
+            below = (u < self.breaks[segment]) & (segment > 0)
+            above = (u >= self.breaks[segment + 1]) & (segment < last)
             if not (below.any() or above.any()):
                 return segment
             segment = np.clip(segment - below + above, 0, last)
-        return self._segment_of(u)  # moved far: search
+        return self.segment_of(u)  # moved far: search
 
-    def _wrap_u(self, u: np.ndarray) -> np.ndarray:
+    def wrap_u(self, u: np.ndarray) -> np.ndarray:
+        """Parameters ``u`` (...) onto the path, as :func:`paths.projection.canonical`: on a loop
+        into [start, end) (the seam's point is the start), else clipped to [start, end]."""
         if self.closed:
-            return self.breaks[0] + np.mod(u - self.breaks[0], self.period)
+            wrapped = self.breaks[0] + np.mod(u - self.breaks[0], self.period)
+            # A u just below the start rounds onto the end: the same point, the start's parameter.
+            return np.where(wrapped >= self.breaks[-1], self.breaks[0], wrapped)
         return np.clip(u, self.breaks[0], self.breaks[-1])
-
-    def _s_of_u(self, u: np.ndarray) -> np.ndarray:
-        u = np.asarray(u, dtype=float)
-        j = np.clip(np.searchsorted(self._table_u, u, side="right") - 1, 0, len(self._table_seg) - 1)
-        a, b = self._table_u[j], self._table_u[j + 1]
-        z = 2.0 * (u - a) / (b - a) - 1.0
-        c = self._cheb[j]
-        b1 = np.zeros_like(z)
-        b2 = np.zeros_like(z)
-        for k in range(c.shape[-1] - 1, 0, -1):  # Clenshaw's recurrence
-            b1, b2 = 2.0 * z * b1 - b2 + c[..., k], b1
-        return self._table_s[j] + z * b1 - b2 + c[..., 0]
-
-    def s_of_u(self, u: np.ndarray) -> np.ndarray:
-        """Arc length (m) at parameter values ``u`` (...)."""
-        return self._s_of_u(self._wrap_u(np.asarray(u, dtype=float)))
 
     def travelled(self, s_from: float, s_to: float) -> float:
         """Arc length (m) from ``s_from`` to ``s_to``: on a closed path the short way round (a
         vehicle's step crossing the start comes out small, not about minus the length)."""
         return _projection.travelled(s_to - s_from, self.length, self.closed)
-
-    def s_at(self, u: float, segment: int | None = None) -> float:
-        """Arc length (m) at one parameter value, in O(1): in [0, length) on a closed path."""
-        table = self._table_u_list
-        j = min(max(bisect.bisect_right(table, u) - 1, 0), len(table) - 2)
-        s = self._s_in_table(u, j)
-        return s - self.length if self.closed and s >= self.length else s
-
-    def u_of_s(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Parameter and segment at arc lengths ``s`` (...), wrapped on closed paths."""
-        s = np.asarray(s, dtype=float)
-        if s.ndim == 0:  # one value: Python floats, no array overhead (a controller's query)
-            u, seg = self._u_at(float(s))
-            return np.array(u), np.array(seg)
-        if s.size <= FEW_VALUES:  # the one-value route each: the same numbers, in ~9 us a value
-            found = [self._u_at_uncached(value) for value in s.reshape(-1).tolist()]
-            u = np.array([f[0] for f in found], dtype=float).reshape(s.shape)
-            return u, np.array([f[1] for f in found], dtype=np.int64).reshape(s.shape)
-        s = np.mod(s, self.length) if self.closed else np.clip(s, 0.0, self.length)
-        j = np.clip(np.searchsorted(self._table_s, s, side="right") - 1, 0, len(self._table_seg) - 1)
-        start, stop = self._table_u[j], self._table_u[j + 1]
-        seg = self._table_seg[j]
-        u = start + (s - self._table_s[j]) / (self._table_s[j + 1] - self._table_s[j]) * (stop - start)
-        for _ in range(8):  # Newton on s(u) = s; ds/du = speed; quadratic from the linear guess
-            d = self._derivs(u, seg, 1)
-            speed = np.hypot(d[..., 1, 0], d[..., 1, 1])
-            residual = self._s_of_u(u) - s
-            u = np.clip(u - residual / speed, start, stop)
-            if np.all(np.abs(residual) < 1e-12 * max(1.0, self.length)):
-                break
-        return u, seg
-
-    def _u_at(self, s: float) -> tuple[float, int]:
-        """:meth:`u_of_s` for one arc length; the last one is remembered: a start looks its arc
-        length up twice in a row (:meth:`frenet` to place the vehicle, :meth:`project` to project
-        it), ~30 us each."""
-        last = self._last_u_at  # one read: another thread may replace it
-        if last[0] == s:
-            return last[1]
-        found = self._u_at_uncached(s)
-        self._last_u_at = (s, found)
-        return found
-
-    def _u_at_uncached(self, s: float) -> tuple[float, int]:
-        s = s % self.length if self.closed else min(max(s, 0.0), self.length)
-        table_s = self._table_s_list
-        j = min(max(bisect.bisect_right(table_s, s) - 1, 0), len(table_s) - 2)
-        start, stop = self._table_u_list[j], self._table_u_list[j + 1]
-        seg = int(self._table_seg[j])
-        u = start + (s - table_s[j]) / (table_s[j + 1] - table_s[j]) * (stop - start)
-        for _ in range(8):
-            residual = self._s_in_table(u, j) - s
-            _, _, dx, dy, _, _ = self._eval2(u, seg)
-            u = min(max(u - residual / math.hypot(dx, dy), start), stop)
-            if abs(residual) < 1e-12 * max(1.0, self.length):
-                break
-        return u, seg
-
-    def _s_in_table(self, u: float, j: int) -> float:
-        """Arc length at ``u`` within table interval ``j`` (Clenshaw on its Chebyshev series)."""
-        table = self._table_u_list
-        z = 2.0 * (u - table[j]) / (table[j + 1] - table[j]) - 1.0
-        c = self._cheb_lists[j]
-        b1 = b2 = 0.0
-        for k in range(len(c) - 1, 0, -1):
-            b1, b2 = 2.0 * z * b1 - b2 + c[k], b1
-        return self._table_s_list[j] + z * b1 - b2 + c[0]
 
     # -- geometry in arc length ---------------------------------------------------
 
@@ -299,16 +152,20 @@ class Path:
 
     # -- sampling and cold-start search ---------------------------------------------
 
+    def sample_count(self) -> int:
+        """How many samples :attr:`samples` takes (cheap: from the length and curvature alone)."""
+        spacing = min(0.1 / max(self.max_curvature, 1e-12), self.length / 200.0)
+        return math.ceil(self.length / spacing) + (0 if self.closed else 1)
+
     @functools.cached_property
-    def _samples(self) -> Samples:
+    def samples(self) -> Samples:
         """Samples evenly spaced in arc length (s, u, segment, xy), a KD-tree, and the spacing (m).
 
         The spacing is a tenth of the smallest radius of curvature (and at most
         1/200 of the length), so the path is nearly straight between samples,
         whatever the number of waypoints.
         """
-        spacing = min(0.1 / max(self.max_curvature, 1e-12), self.length / 200.0)
-        n = math.ceil(self.length / spacing) + (0 if self.closed else 1)
+        n = self.sample_count()
         s = np.linspace(0.0, self.length, n, endpoint=not self.closed)
         u, seg = self.u_of_s(s)
         xy = self._derivs(u, seg, 0)[..., 0, :]
@@ -324,7 +181,7 @@ class Path:
         latter from the samples, less their spacing to stay on the safe side.
         """
         radius = 1.0 / max(self.max_curvature, 1e-12)
-        s, _, _, xy, tree, gap = self._samples  # gap: the largest sample spacing
+        s, _, _, xy, tree, gap = self.samples  # gap: the largest sample spacing
         extent = float(np.hypot(*np.ptp(xy, axis=0)))
         pairs = tree.query_pairs(min(2.0 * radius, extent), output_type="ndarray")
         if len(pairs) == 0:
@@ -341,7 +198,7 @@ class Path:
     def polyline(self, spacing: float | None = None) -> np.ndarray:
         """Points along the path (k, 2), about ``spacing`` m apart (default: the search samples)."""
         if spacing is None:
-            return self._samples.xy
+            return self.samples.xy
         n = max(2, math.ceil(self.length / spacing) + 1)
         return self.position(np.linspace(0.0, self.length, n, endpoint=not self.closed))
 
@@ -356,7 +213,7 @@ class Path:
             Newton from there costs O(1). Without it (or if Newton does not converge
             inside the tube), a KD-tree search finds every nearby branch and the best wins.
           near_s: without a hint, the arc length (m) ``y`` was placed beside (a start):
-            Newton from the foot there, as from a hint (the search costs ~0.15 ms).
+            Newton from the foot there, as from a hint (cheaper than the search).
         """
         if hint is None and near_s is not None:
             u, seg = self.u_of_s(np.array(float(near_s)))

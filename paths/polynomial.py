@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import BSpline, PPoly
 
-from paths.path import FEW_VALUES, Path
+from paths.arc_length import FEW_VALUES
+from paths.path import Path
 
 
 class PolynomialPath(Path):
@@ -41,7 +42,7 @@ class PolynomialPath(Path):
     def _derivs(self, u: np.ndarray, segment: np.ndarray, order: int) -> np.ndarray:
         u = np.asarray(u, dtype=float)
         segment = np.asarray(segment)
-        if u.ndim == 0 and segment.ndim == 0:  # one point (a start): Python floats, ~8 us against ~70
+        if u.ndim == 0 and segment.ndim == 0:  # one point (a start): Python floats, no array overhead
             return np.array(self._derivs_at(float(u), int(segment), order))
         if u.size <= FEW_VALUES and u.shape == segment.shape:  # a few starts: the same, point by point
             pairs = zip(u.reshape(-1).tolist(), segment.reshape(-1).tolist())
@@ -61,7 +62,7 @@ class PolynomialPath(Path):
         """:meth:`_derivs` at one point, (order + 1) x 2, with the same operations in the same
         order (the same numbers, bit for bit): each order's coefficients are the previous order's
         shifted by one and scaled by the powers, as in the tables."""
-        t = u - self._breaks_list[segment]
+        t = u - self.breaks_list[segment]
         coefficients = [list(pair) for pair in self._pairs[segment]]
         out = []
         for m in range(order + 1):
@@ -75,7 +76,7 @@ class PolynomialPath(Path):
             out.append([x, y])
         return out
 
-    def _eval2_many(self, u: np.ndarray, segment: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def eval2_many(self, u: np.ndarray, segment: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         c = self.coefficients[segment]  # (k, degree + 1, 2): one gather for all three
         t = (u - self.breaks[segment])[:, None]
         p = c[:, 0, :]
@@ -88,7 +89,7 @@ class PolynomialPath(Path):
         return p, d1, 2.0 * d2
 
     def _eval3(self, u: float, segment: int) -> tuple[float, ...]:
-        t = u - self._breaks_list[segment]
+        t = u - self.breaks_list[segment]
         px = py = dx = dy = ddx = ddy = dddx = dddy = 0.0
         for a, b in self._pairs[segment]:  # Horner, carrying three derivatives
             dddx, dddy = dddx * t + ddx, dddy * t + ddy
@@ -97,8 +98,8 @@ class PolynomialPath(Path):
             px, py = px * t + a, py * t + b
         return px, py, dx, dy, 2.0 * ddx, 2.0 * ddy, 6.0 * dddx, 6.0 * dddy
 
-    def _eval2(self, u: float, segment: int) -> tuple[float, float, float, float, float, float]:
-        t = u - self._breaks_list[segment]
+    def eval2(self, u: float, segment: int) -> tuple[float, float, float, float, float, float]:
+        t = u - self.breaks_list[segment]
         pairs = iter(self._pairs[segment])
         px, py = next(pairs)
         dx = dy = ddx = ddy = 0.0

@@ -1,4 +1,4 @@
-"""Closest-point projection onto a :class:`paths.path.Path`.
+"""Closest-point projection onto a curve (:class:`paths.curve.Curve`, such as a :class:`paths.path.Path`).
 
 Warm start (a vehicle's previous foot point): Newton's method on the squared
 distance, moving between neighbouring segments, O(1) per query; accepted only
@@ -10,6 +10,7 @@ bracket, and the best wins.
 
 from __future__ import annotations
 
+import bisect
 import math
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -17,7 +18,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 if TYPE_CHECKING:
-    from paths.path import Path
+    from paths.curve import Curve
 
 #: Newton stops when its step moves the foot point less than this (m); the distance is
 #: stationary at the foot, so it is then exact to rounding.
@@ -43,6 +44,34 @@ def travelled(ds: float, length: float, closed: bool) -> float:
     return ds
 
 
+def canonical(breaks, closed, period, u: float, seg: int) -> tuple[float, int]:
+    """The one parameter of a point and the segment that owns it: on a closed path ``u`` in
+    [breaks[0], breaks[-1]) (the seam's point is the start, never the period's end), on an open
+    one [breaks[0], breaks[-1]]; the segment is the one whose [breaks[seg], breaks[seg + 1])
+    holds ``u`` (the last also holds an open path's end). The warm and cold projections end here,
+    in Python and compiled (the batched route applies the same rule in ``Curve.wrap_u`` and
+    ``Curve.segment_near``), so a point's (u, segment) does not depend on the route that found it,
+    except where rounding puts the foot either side of the seam; written once for Python and numba.
+
+    Args:
+      breaks: segment ends (a list or an array). closed: a loop. period: of ``u``.
+      u: a parameter, on a loop possibly outside one period. seg: a segment near ``u``'s (the
+        walk from it costs one step a segment).
+    """
+    last = len(breaks) - 2
+    if closed and not breaks[0] <= u < breaks[last + 1]:
+        u = breaks[0] + (u - breaks[0]) % period
+        if u >= breaks[last + 1]:  # a u just below the start rounds onto the end: the same point
+            u = breaks[0]
+        seg = 0 if u - breaks[0] < 0.5 * period else last  # the wrap crossed the seam
+    seg = min(max(seg, 0), last)
+    while seg > 0 and u < breaks[seg]:
+        seg -= 1
+    while seg < last and u >= breaks[seg + 1]:
+        seg += 1
+    return u, seg
+
+
 class Projection(NamedTuple):
     """Closest point of a path to a query point.
 
@@ -54,7 +83,7 @@ class Projection(NamedTuple):
       point: (2,) closest point, m.
       at_end: the query point is beyond an end of an open path: the closest point is the end
         and not a perpendicular foot (a point level with an end, e.g. a start on the path, is not).
-      path: the path projected on.
+      path: the path (curve) projected on.
     """
 
     u: float
@@ -62,7 +91,7 @@ class Projection(NamedTuple):
     distance: float
     point: tuple[float, float]
     at_end: bool
-    path: Path
+    path: Curve
 
     @property
     def s(self) -> float:
@@ -72,7 +101,7 @@ class Projection(NamedTuple):
     @property
     def tangent(self) -> tuple[float, float]:
         """Unit tangent (direction of travel) of the path at the closest point."""
-        _, _, dx, dy, _, _ = self.path._eval2(self.u, self.segment)
+        _, _, dx, dy, _, _ = self.path.eval2(self.u, self.segment)
         norm = math.hypot(dx, dy)
         return dx / norm, dy / norm
 
@@ -95,7 +124,7 @@ def signed_distance(y1: float, y2: float, x: float, y: float, dx: float, dy: flo
     side = ey * dx - ex * dy
     if at_end:
         return math.copysign(math.hypot(ex, ey), side if side else 1.0)
-    return side / math.sqrt(dx * dx + dy * dy)  # math.hypot's care against overflow: ~13 ns a call
+    return side / math.sqrt(dx * dx + dy * dy)  # not math.hypot, whose care against overflow is slower
 
 
 def beyond(y1: float, y2: float, x: float, y: float, dx: float, dy: float) -> bool:
@@ -114,7 +143,8 @@ def newton_steps(eval2, geometry, breaks, closed, period, y1: float, y2: float, 
 
     Returns:
       (u, seg, at_end, converged, x, y, x', y') at the last evaluation (after a final short step,
-      carried to its ``u`` to first order); ``at_end``: stopped at an end.
+      carried to its ``u`` to first order), ``(u, seg)`` as :func:`canonical`'s; ``at_end``:
+      stopped at an end.
     """
     last = len(breaks) - 2
     at_end = False
@@ -160,30 +190,32 @@ def newton_steps(eval2, geometry, breaks, closed, period, y1: float, y2: float, 
                 seg, u = 0, u - period
             else:
                 u, at_end = breaks[-1], True
+    # The loop keeps u in [breaks[seg], breaks[seg + 1]], both ends: u may be a segment's end.
+    u, seg = canonical(breaks, closed, period, u, seg)
     return u, seg, at_end, converged, x, yy, dx, dy
 
 
-def _path_eval2(path: Path, u: float, seg: int) -> tuple[float, float, float, float, float, float]:
-    return path._eval2(u, seg)
+def _path_eval2(path: Curve, u: float, seg: int) -> tuple[float, float, float, float, float, float]:
+    return path.eval2(u, seg)
 
 
-def newton(path: Path, y1: float, y2: float, u: float, seg: int) -> tuple[Projection, bool]:
+def newton(path: Curve, y1: float, y2: float, u: float, seg: int) -> tuple[Projection, bool]:
     """Newton's method on |r(u) - y|^2 from ``u``; returns the result and whether it converged."""
     u, seg, at_end, converged, x, yy, dx, dy = newton_steps(
-        _path_eval2, path, path._breaks_list, path.closed, path.period, y1, y2, u, seg
+        _path_eval2, path, path.breaks_list, path.closed, path.period, y1, y2, u, seg
     )
     at_end = at_end and beyond(y1, y2, x, yy, dx, dy)
     return Projection(u, seg, signed_distance(y1, y2, x, yy, dx, dy, at_end), (x, yy), at_end, path), converged
 
 
-def project(path: Path, y1: float, y2: float, hint: Projection | None) -> Projection:
+def project(path: Curve, y1: float, y2: float, hint: Projection | None) -> Projection:
     """Warm start from ``hint`` if it converges inside the tube; otherwise the cold search."""
     if hint is not None and hint.path is path:
         return project_from(path, y1, y2, hint.u, hint.segment)
     return cold_project(path, y1, y2)
 
 
-def project_from(path: Path, y1: float, y2: float, u: float, seg: int) -> Projection:
+def project_from(path: Curve, y1: float, y2: float, u: float, seg: int) -> Projection:
     """Newton from the parameter ``u`` in segment ``seg`` (a nearby foot) if it converges inside the
     tube and off the ends; otherwise the cold search."""
     p, converged = newton(path, y1, y2, u, seg)
@@ -192,38 +224,44 @@ def project_from(path: Path, y1: float, y2: float, u: float, seg: int) -> Projec
     return cold_project(path, y1, y2)
 
 
-def cold_project(path: Path, y1: float, y2: float) -> Projection:
+def cold_project(path: Curve, y1: float, y2: float) -> Projection:
     """Globally correct projection without a hint (KD-tree candidates, bracketed refinement)."""
-    samples = path._samples
+    samples = path.samples
     sample_u, xy, tree = samples.u, samples.xy, samples.tree
     nearest, _ = tree.query((y1, y2))
     candidates = np.sort(tree.query_ball_point((y1, y2), nearest + samples.max_spacing + 1e-9))
-    runs = np.split(candidates, np.flatnonzero(np.diff(candidates) > 1) + 1)  # branches near y
-    starts = []
-    for run in runs:
-        d2 = (xy[run, 0] - y1) ** 2 + (xy[run, 1] - y2) ** 2
-        # Every local minimum of the sampled distance: near the evolute the distance is
-        # flat and the best sample need not be next to the best minimum.
-        inner = np.ones(len(run), dtype=bool)
-        inner[1:] &= d2[1:] <= d2[:-1]
-        inner[:-1] &= d2[:-1] <= d2[1:]
-        starts.extend(run[inner].tolist())
+    d2 = (xy[candidates, 0] - y1) ** 2 + (xy[candidates, 1] - y2) ** 2
+    # Every local minimum of the sampled distance along the branches near y: near the evolute the
+    # distance is flat and the best sample need not be next to the best minimum. A sample's
+    # neighbours count where they are candidates too, across the start of a loop: a branch through
+    # the seam is one branch, not two whose ends would each look like a minimum.
+    count = len(sample_u)
+    inner = np.ones(len(candidates), dtype=bool)
+    for offset in (-1, 1):
+        neighbour = candidates + offset
+        if path.closed:
+            neighbour %= count
+        k = np.minimum(np.searchsorted(candidates, neighbour), len(candidates) - 1)
+        inner &= (candidates[k] != neighbour) | (d2 <= d2[k])
+    starts = candidates[inner].tolist()
     best = None
     for i in starts:
         lo, hi = sample_bracket(sample_u, i, path.closed, path.period)
         u, dist2 = bracketed_minimum(path, y1, y2, float(lo), float(hi), float(sample_u[i]))
         if best is None or dist2 < best[1]:
             best = (u, dist2)
-    u = float(path._wrap_u(np.array(best[0])))
+    breaks = path.breaks_list
+    u = float(best[0])
     at_end = False
     if not path.closed:
+        u = min(max(u, breaks[0]), breaks[-1])
         # Within rounding of an end, the end it is (and the distance is |y - end|).
         tolerance = 1e-12 * path.period
-        for end in (path.breaks[0], path.breaks[-1]):
+        for end in (breaks[0], breaks[-1]):
             if abs(u - end) <= tolerance:
-                u, at_end = float(end), True
-    seg = int(path._segment_of(np.array(u)))
-    x, yy, dx, dy, _, _ = path._eval2(u, seg)
+                u, at_end = end, True
+    u, seg = canonical(breaks, path.closed, path.period, u, bisect.bisect_right(breaks, u) - 1)
+    x, yy, dx, dy, _, _ = path.eval2(u, seg)
     at_end = at_end and beyond(y1, y2, x, yy, dx, dy)
     return Projection(u, seg, signed_distance(y1, y2, x, yy, dx, dy, at_end), (x, yy), at_end, path)
 
@@ -274,12 +312,13 @@ def bracketed_steps(eval2_at, geometry, y1: float, y2: float, lo: float, hi: flo
         below, above = max(j - 1, 0), min(j + 1, ZOOM_POINTS - 1)
         u = hi if j == ZOOM_POINTS - 1 else j * step + lo
         lo, hi = below * step + lo, (hi if above == ZOOM_POINTS - 1 else above * step + lo)
-    g_u, _, d_u = distance_slope(eval2_at, geometry, y1, y2, u)  # at the (possibly zoomed) u, not the one before
+    g_u, gp_u, d_u = distance_slope(eval2_at, geometry, y1, y2, u)  # at the (possibly zoomed) u, not the one before
     _, _, dx, dy, _, _ = eval2_at(geometry, u)
     if abs(g_u) <= 1e-12 * math.sqrt(dx * dx + dy * dy) * (1.0 + math.sqrt(d_u)):
-        # A round-off-level slope (y on the normal here, e.g. beyond the centre of
-        # curvature): which side falls is unknown, so search both.
-        return u, d_u, lo, hi, False
+        # A round-off-level slope: y on the normal here. Where the distance is well convex u is
+        # the foot (to rounding; a derivative-free search would only land ~1e-7 m off it);
+        # elsewhere (e.g. beyond the centre of curvature) which side falls is unknown: search both.
+        return u, d_u, lo, hi, gp_u > 0.1 * (dx * dx + dy * dy)
     lo, hi = (u, hi) if g_u < 0.0 else (lo, u)  # the distance falls from u towards that side
     g_lo = distance_slope(eval2_at, geometry, y1, y2, lo)[0]
     g_hi = distance_slope(eval2_at, geometry, y1, y2, hi)[0]
@@ -301,11 +340,11 @@ def bracketed_steps(eval2_at, geometry, y1: float, y2: float, lo: float, hi: flo
     return u, distance_slope(eval2_at, geometry, y1, y2, u)[2], lo, hi, True
 
 
-def _path_eval2_at(path: Path, v: float) -> tuple[float, float, float, float, float, float]:
-    return path._eval2_at(v)
+def _path_eval2_at(path: Curve, v: float) -> tuple[float, float, float, float, float, float]:
+    return path.eval2_at(v)
 
 
-def bracketed_minimum(path: Path, y1: float, y2: float, lo: float, hi: float, u: float) -> tuple[float, float]:
+def bracketed_minimum(path: Curve, y1: float, y2: float, lo: float, hi: float, u: float) -> tuple[float, float]:
     """Minimum of |r(u) - y|^2 on [lo, hi] around the sample ``u`` (:func:`bracketed_steps`, and
     scipy's bounded search where the slope shows no side). Returns (u, squared distance)."""
     u, dist2, lo, hi, settled = bracketed_steps(_path_eval2_at, path, y1, y2, lo, hi, u)
@@ -320,7 +359,7 @@ def bracketed_minimum(path: Path, y1: float, y2: float, lo: float, hi: float, u:
 
 
 def project_many(
-    path: Path, y: np.ndarray, hint_u: np.ndarray | None, iterations: int, hint_segment: np.ndarray | None = None
+    path: Curve, y: np.ndarray, hint_u: np.ndarray | None, iterations: int, hint_segment: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Batched warm-started projection; queries that did not converge inside the tube are re-solved."""
     y = np.asarray(y, dtype=float)
@@ -332,14 +371,14 @@ def project_many(
             np.array([r.distance for r in results]),
         )
     u = np.array(hint_u, dtype=float)
-    seg = path._segment_of(u) if hint_segment is None else np.array(hint_segment, dtype=int)
+    seg = path.segment_of(u) if hint_segment is None else np.array(hint_segment, dtype=int)
     distance = np.zeros(len(u))
     active = np.arange(len(u))
     # The fixed iterations for everyone, then up to four more for those not yet converged.
     for iteration in range(iterations + 4):
         ua, ya = u[active], y[active]
-        sa = path._segment_near(ua, seg[active])
-        r, r1, r2 = path._eval2_many(ua, sa)
+        sa = path.segment_near(ua, seg[active])
+        r, r1, r2 = path.eval2_many(ua, sa)
         ex, ey = r[:, 0] - ya[:, 0], r[:, 1] - ya[:, 1]
         dx, dy = r1[:, 0], r1[:, 1]
         speed2 = dx * dx + dy * dy
@@ -348,14 +387,14 @@ def project_many(
         # The distance at this evaluation: the step below changes it only to second order.
         distance[active] = (ex * dy - ey * dx) / np.sqrt(speed2)
         step = -g / np.where(gp > 1e-12 * speed2, gp, speed2)
-        u[active] = path._wrap_u(ua + step)
+        u[active] = path.wrap_u(ua + step)
         seg[active] = sa
         if iteration >= iterations - 1:
             # A last step under 1e-5 m leaves under ~1e-10 m error in the distance.
             active = active[np.abs(step) * np.sqrt(speed2) > 1e-5]
             if len(active) == 0:
                 break
-    seg = path._segment_near(u, seg)
+    seg = path.segment_near(u, seg)
     redo = np.zeros(len(u), dtype=bool)
     redo[active] = True
     redo |= np.abs(distance) >= path.tube_radius

@@ -38,6 +38,10 @@ class NamedPath:
     options: Mapping[str, float]
     build: Callable[..., Path]
 
+    def describe(self, name: str) -> dict[str, object]:
+        """The path registered as ``name`` in plain values (``tflsim list paths --json``)."""
+        return {"name": name, "description": self.description, "options": dict(self.options)}
+
 
 def _data(name: str) -> Waypoints:
     text = resources.files("paths").joinpath("data", name)
@@ -216,10 +220,15 @@ def _from_file(file: str, options: Mapping[str, float]) -> Path:
         data = reader(file, closed=closed)
     except OSError as error:
         raise PathError(f"cannot read path file {file!r}: {error.strerror or error}") from None
-    kw = {"smoothing": float(options.get("smoothing", 0.0)), "degree": int(options.get("degree", 5))}
-    if options.get("knots"):
-        kw["knots"] = int(options["knots"])
-    path = spline_through(data.points, closed=data.closed, name=FilePath(file).name, **kw)
+    try:
+        kw = {"smoothing": float(options.get("smoothing", 0.0)), "degree": int(options.get("degree", 5))}
+        if options.get("knots"):
+            kw["knots"] = int(options["knots"])
+        path = spline_through(data.points, closed=data.closed, name=FilePath(file).name, **kw)
+    except PathError:
+        raise
+    except ValueError as error:  # the fit's own (options, or waypoints it cannot fit): name the file
+        raise PathError(f"path file {file!r}: {error}") from None
     check_path(path)  # Assumption 1: no self-intersection
     if data.half_widths is not None:
         path.set_track_half_widths(data.points, data.half_widths)

@@ -11,6 +11,11 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
+#: Most search samples (:attr:`paths.path.Path.samples`) a checked path may need: a hundred times
+#: those of the longest named path. Beyond it the samples and the self-intersection check take
+#: long and much memory; such a path is far longer than its sharpest bend is wide (often wrong units).
+MAX_SAMPLES = 500_000
+
 
 class PathError(ValueError):
     """The path or its waypoints cannot be used; the message says where and why."""
@@ -74,7 +79,7 @@ def find_self_intersection(path) -> tuple[float, float] | None:
     Tests the segments of the path's search polyline (spacing at most a tenth of
     the smallest radius of curvature) that are near each other but not neighbours.
     """
-    s, _, _, xy, _, gap = path._samples
+    s, _, _, xy, _, gap = path.samples
     if path.closed:
         seg_a, seg_b = xy, np.roll(xy, -1, axis=0)
         s_b = np.append(s[1:], path.length)
@@ -83,9 +88,10 @@ def find_self_intersection(path) -> tuple[float, float] | None:
     mids = 0.5 * (seg_a + seg_b)
     pairs = cKDTree(mids).query_pairs(2.0 * gap, output_type="ndarray")
     n = len(seg_a)
-    for i, j in pairs:
-        if min(abs(i - j), n - abs(i - j) if path.closed else n) <= 1:
-            continue
+    apart = np.abs(pairs[:, 0] - pairs[:, 1])
+    if path.closed:
+        apart = np.minimum(apart, n - apart)
+    for i, j in pairs[apart > 1]:  # neighbours share an end: not a crossing
         hit = _segment_intersection(seg_a[i], seg_b[i], seg_a[j], seg_b[j])
         if hit is not None:
             ti, tj = hit
@@ -105,7 +111,17 @@ def _segment_intersection(p1, p2, q1, q2) -> tuple[float, float] | None:
 
 
 def check_path(path) -> None:
-    """Raise :class:`PathError` if ``path`` crosses itself (thesis Assumption 1: injective)."""
+    """Raise :class:`PathError` if ``path`` crosses itself (thesis Assumption 1: injective), or
+    would need more than :data:`MAX_SAMPLES` search samples (checked first, from its length and
+    curvature alone, so the check takes bounded time)."""
+    count = path.sample_count()
+    if count > MAX_SAMPLES:
+        raise PathError(
+            f"path {path.name!r} is {path.length:,.0f} m long and bends with a radius down to "
+            f"{1 / max(path.max_curvature, 1e-300):.3g} m: it would need {count:,} search samples (at most "
+            f"{MAX_SAMPLES:,}); check its units (a CSV is x, y in metres, a GeoJSON [longitude, latitude] in "
+            "degrees), or smooth it (option smoothing=)"
+        )
     crossing = find_self_intersection(path)
     if crossing is not None:
         raise PathError(

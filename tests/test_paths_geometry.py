@@ -56,7 +56,7 @@ def test_remembered_arc_length_look_up_is_the_fresh_one():
 def test_few_arc_lengths_take_the_one_value_route_and_agree_with_many(name):
     """A vector env restarts a car or two at a time: up to FEW_VALUES arc lengths go value by value
     (the one-value route's numbers exactly); many go vectorised, to ~1e-12 of the same."""
-    from paths.path import FEW_VALUES
+    from paths.arc_length import FEW_VALUES
 
     path = get_path(name)
     s = np.random.default_rng(3).uniform(-0.5 * path.length, 1.5 * path.length, 4 * FEW_VALUES)
@@ -90,13 +90,13 @@ def test_arc_length_table_matches_adaptive_quadrature(name):
     path = get_path(name)
 
     def speed(v):
-        d = path._derivs(np.array(v), path._segment_of(np.array(v)), 1)
+        d = path._derivs(np.array(v), path.segment_of(np.array(v)), 1)
         return float(np.hypot(*d[1]))
 
     breaks = path.breaks
     for u in np.random.default_rng(2).uniform(breaks[0], breaks[-1], 10):
         # Adaptive quadrature over whole segments, then the partial one.
-        seg = int(path._segment_of(np.array(u)))
+        seg = int(path.segment_of(np.array(u)))
         total = sum(quad(speed, breaks[i], breaks[i + 1], epsabs=1e-12, epsrel=1e-13)[0] for i in range(seg))
         total += quad(speed, breaks[seg], u, epsabs=1e-12, epsrel=1e-13)[0]
         assert path.s_of_u(np.array(u)) == pytest.approx(total, abs=1e-8)

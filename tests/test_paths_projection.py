@@ -1,5 +1,7 @@
 """Closest-point projection agrees with a brute-force dense search; warm, cold and batched agree."""
 
+import inspect
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -7,11 +9,12 @@ from hypothesis import strategies as st
 from path_strategies import closed_paths, open_paths, query_points
 from scipy.optimize import minimize_scalar
 
-from paths import Circle, Sine, get_path, spline_through
+from paths import Circle, Curve, Sine, get_path, line, spline_through
 from paths.compiled import cold_project as compiled_cold_project
 from paths.compiled import frames_at, path_data, project_from_many
+from paths.compiled import newton as compiled_newton
 from paths.compiled import u_at as compiled_u_at
-from paths.projection import cold_project, project_from
+from paths.projection import cold_project, project_from, project_many, travelled
 
 
 def brute_force_distance(path, y: np.ndarray) -> float:
@@ -22,7 +25,7 @@ def brute_force_distance(path, y: np.ndarray) -> float:
     the tangent line there instead (off by the curvature times the square of that)."""
 
     def points(u: np.ndarray, order: int = 0) -> np.ndarray:
-        return path._derivs(u, path._segment_of(u), order)
+        return path._derivs(u, path.segment_of(u), order)
 
     n = 40_000
     u = np.linspace(path.breaks[0], path.breaks[-1], n + 1)
@@ -152,6 +155,15 @@ def test_warm_start_from_any_hint_equals_cold_start(data):
     assert abs(warm.distance - cold.distance) < 1e-9
 
 
+def assert_canonical(path, u: float, segment: int, route: str) -> None:
+    """The one parameter of a point: u in [breaks[0], breaks[-1]) on a closed path (the seam's point
+    is the start, never the period's end), [breaks[0], breaks[-1]] on an open one; its segment the
+    one whose [start, end) holds it (the last one an open path's end too)."""
+    start, end, last = path.breaks[0], path.breaks[-1], len(path.breaks) - 2
+    assert start <= u < end or (not path.closed and u == end), (route, u)
+    assert path.breaks[segment] <= u < path.breaks[segment + 1] or (segment == last and u == end), (route, u, segment)
+
+
 @pytest.mark.parametrize("name", ["indy", "ontario", "sine", "circle"])
 def test_projection_from_the_arc_length_of_a_start_equals_the_search(name):
     # A start placed beside arc length s within the tube: Newton from the foot at s (a vehicle's
@@ -164,8 +176,11 @@ def test_projection_from_the_arc_length_of_a_start_equals_the_search(name):
         offset = rng.uniform(-0.9, 0.9) * path.tube_radius
         y = path.position(np.array(s)) + offset * np.asarray(frame["N"])
         placed, searched = path.project(y, near_s=float(s)), path.project(y)
-        assert placed.segment == searched.segment and placed.at_end == searched.at_end, s
-        assert placed.u == pytest.approx(searched.u, abs=1e-9 * path.period)
+        assert placed.at_end == searched.at_end, s
+        assert_canonical(path, placed.u, placed.segment, f"placed at {s}")
+        assert_canonical(path, searched.u, searched.segment, f"searched at {s}")
+        # The same point: a foot within rounding of a loop's start may be found either side of it.
+        assert abs(travelled(placed.u - searched.u, path.period, path.closed)) <= 1e-9 * path.period, s
         assert placed.distance == pytest.approx(searched.distance, abs=1e-9)
 
 
@@ -195,7 +210,7 @@ def test_tube_radius_sees_a_narrow_waist():
     loop = spline_through(pinched_loop(), closed=True)
     waist = 10.0
     assert 1.0 / loop.max_curvature > 0.5 * waist + 3.0  # curvature alone would allow a tube of 8.9 m
-    assert 0.5 * waist - 2 * loop._samples.max_spacing <= loop.tube_radius <= 0.5 * waist + 1e-6
+    assert 0.5 * waist - 2 * loop.samples.max_spacing <= loop.tube_radius <= 0.5 * waist + 1e-6
     # Half-way across the waist the distance has a kink: no valid implicit function there.
     assert not loop.implicit(np.array([200.0, 5.0])).valid
     assert loop.implicit(np.array([200.0, 2.0])).valid
@@ -282,3 +297,142 @@ def test_open_path_end_is_reported():
     p = sine.project(np.array([600.0, 0.0]))
     assert p.at_end and p.point[0] == pytest.approx(500.0)
     assert not sine.implicit(np.array([600.0, 0.0])).valid
+
+
+def points_at_the_seam(path) -> np.ndarray:
+    """Points beside the start of a closed path whose feet lie on the seam or within rounding
+    of it, on either side, inside the tube and on the path."""
+    frame = path.frenet(np.array(0.0))
+    point, tangent, normal = np.asarray(frame["point"]), np.asarray(frame["T"]), np.asarray(frame["N"])
+    along = [-1e-7, -1e-10, -1e-12, -1e-13, -1e-14, 0.0, 1e-14, 1e-13, 1e-12, 1e-10, 1e-7]
+    across = [-0.5 * path.tube_radius, -1e-3, 0.0, 1e-3, 0.5 * path.tube_radius]
+    return np.array([point + a * tangent + c * normal for a in along for c in across])
+
+
+@pytest.mark.parametrize("name", ["circle", "indy", "indy-fine"])
+def test_a_closed_path_gives_one_parameter_at_its_seam(name):
+    """Warm, cold, batched and compiled projections of points at the seam: the foot's parameter is
+    in [start, end) and its segment holds it, from any start including the end itself."""
+    path = get_path(name)
+    data = path_data(path)
+    start, end, last = float(path.breaks[0]), float(path.breaks[-1]), len(path.breaks) - 2
+    starts = [(start, 0), (end, last), (np.nextafter(end, start), last), (start + 1e-9, 0), (end - 1e-9, last)]
+    y = points_at_the_seam(path)
+    for point in y:
+        y1, y2 = float(point[0]), float(point[1])
+        p = cold_project(path, y1, y2)
+        assert_canonical(path, p.u, p.segment, "cold")
+        u, segment, _, _, found = compiled_cold_project(data, y1, y2)
+        if found:
+            assert_canonical(path, u, segment, "compiled cold")
+        for u0, seg0 in starts:
+            p = project_from(path, y1, y2, u0, seg0)
+            assert_canonical(path, p.u, p.segment, f"warm from {u0!r}")
+            u, segment, _, _, _ = compiled_newton(data, y1, y2, u0, seg0)
+            assert_canonical(path, u, segment, f"compiled warm from {u0!r}")
+    u, segment, _ = path.project_many(y)
+    for u0, seg0 in [(None, None), *starts]:
+        if u0 is not None:
+            u, segment, _ = path.project_many(y, hint_u=np.full(len(y), u0), hint_segment=np.full(len(y), seg0))
+        for ui, si in zip(u.tolist(), segment.tolist()):
+            assert_canonical(path, ui, si, f"batched from {u0!r}")
+        feet = np.empty((len(y), 6))
+        # No start (a segment of -1): the compiled cold search at once.
+        hint_u, hint_segment = np.full(len(y), start if u0 is None else u0), np.full(len(y), -1 if u0 is None else seg0)
+        project_from_many(data, y, hint_u, hint_segment, feet)
+        for ui, si in feet[feet[:, 5] == 1.0][:, :2].tolist():
+            assert_canonical(path, ui, int(si), f"compiled starts from {u0!r}")
+
+
+@SETTINGS
+@given(st.data())
+def test_random_loops_give_one_parameter_at_their_seam(data):
+    """A point beside a random loop within a micrometre of its start, either side: every route's
+    parameter in [start, end), its segment holding it, and the same point the short way round."""
+    path = data.draw(closed_paths())
+    compiled = path_data(path)
+    s = data.draw(st.floats(-1e-6, 1e-6)) % path.length
+    frame = path.frenet(np.array(s))
+    offset = data.draw(st.floats(-0.9, 0.9)) * path.tube_radius
+    y1, y2 = (np.asarray(frame["point"]) + offset * np.asarray(frame["N"])).tolist()
+    cold = cold_project(path, y1, y2)
+    assert_canonical(path, cold.u, cold.segment, "cold")
+    u0, seg0 = data.draw(st.sampled_from([(path.breaks[0], 0), (path.breaks[-1], len(path.breaks) - 2)]))
+    answers = [(cold.u, cold.segment)]
+    warm = project_from(path, y1, y2, float(u0), seg0)
+    answers.append((warm.u, warm.segment))
+    u, segment, _, _, _ = compiled_newton(compiled, y1, y2, float(u0), seg0)
+    answers.append((u, segment))
+    u, segment, _, _, found = compiled_cold_project(compiled, y1, y2)
+    if found:
+        answers.append((u, segment))
+    for u, segment in answers:
+        assert_canonical(path, u, segment, "a route")
+        assert abs(travelled(u - cold.u, path.period, True)) <= 1e-9 * path.period
+
+
+@pytest.mark.parametrize("name", ["indy", "circle", "ontario"])
+def test_cold_search_from_a_point_on_a_samples_normal_finds_that_sample(name):
+    """A point on the normal of one of the search's samples (a start placed at s = 0 is one): the
+    sample is the foot, and the search returns it to rounding, not a derivative-free search's
+    approximation; at the start of a loop, as one branch through the seam."""
+    path = get_path(name)
+    samples = path.samples
+    for i in [0, 1, len(samples.u) // 3, len(samples.u) - 1]:
+        frame = path.frenet(np.array(samples.s[i]))
+        for offset in (-0.5, 0.5):
+            y = samples.xy[i] + offset * path.tube_radius * np.asarray(frame["N"])
+            p = cold_project(path, float(y[0]), float(y[1]))
+            gap = travelled(p.u - float(samples.u[i]), path.period, path.closed)
+            assert abs(gap) <= 1e-12 * path.period, (i, offset, gap)
+
+
+#: What :class:`paths.curve.Curve` declares: everything projection may read of a path.
+CURVE_MEMBERS = frozenset(name for name in vars(Curve) if not name.startswith("_"))
+
+
+class OnlyCurve:
+    """A path seen through :class:`paths.curve.Curve` alone: reading anything else fails."""
+
+    def __init__(self, path) -> None:
+        self._path = path
+
+    def __getattr__(self, name):
+        if name not in CURVE_MEMBERS:
+            raise AttributeError(f"projection read {name!r}, which paths.curve.Curve does not declare")
+        return getattr(self._path, name)
+
+
+@pytest.mark.parametrize("path", [Circle(3.0), Sine(1.0, 2.0), line((0.0, 0.0), 0.3, 5.0), get_path("indy")], ids=str)
+def test_every_path_offers_the_curve_interface_with_its_signatures(path):
+    for name in CURVE_MEMBERS:
+        declared = getattr(Curve, name)
+        inspect.getattr_static(path, name)  # present (read without computing a cached property)
+        if callable(declared) and not isinstance(declared, property):
+            assert inspect.signature(getattr(path, name)).parameters.keys() == (
+                inspect.signature(declared).parameters.keys() - {"self"}
+            ), name
+
+
+@pytest.mark.parametrize("name", ["indy", "circle", "sine"])
+def test_projection_needs_only_the_curve_interface(name):
+    """Projection through an object offering only :class:`paths.curve.Curve` gives the path's
+    own numbers, warm, cold and batched."""
+    path = get_path(name)
+    curve = OnlyCurve(path)
+    rng = np.random.default_rng(5)
+    s = rng.uniform(0.0, path.length, 12)
+    frame = path.frenet(s)
+    y = frame["point"] + rng.uniform(-0.3, 0.3, (12, 1)) * path.tube_radius * frame["N"]
+    for i, point in enumerate(y):
+        cold, cold_curve = cold_project(path, *point), cold_project(curve, *point)
+        assert cold[:5] == cold_curve[:5]
+        warm = project_from(path, *point, float(frame["u"][i]), int(frame["segment"][i]))
+        warm_curve = project_from(curve, *point, float(frame["u"][i]), int(frame["segment"][i]))
+        assert warm[:5] == warm_curve[:5]
+        assert (warm_curve.s, warm_curve.tangent, warm_curve.normal) == (warm.s, warm.tangent, warm.normal)
+    hint = (frame["u"], frame["segment"])
+    for hint_u, hint_segment in [(None, None), (hint[0], None), hint]:
+        mine = project_many(path, y, hint_u, 2, hint_segment)
+        theirs = project_many(curve, y, hint_u, 2, hint_segment)
+        assert all(np.array_equal(a, b) for a, b in zip(mine, theirs))
