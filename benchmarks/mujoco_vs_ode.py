@@ -25,8 +25,8 @@ from matplotlib.ticker import NullFormatter
 from controllers import make_controller
 from models import VEHICLES, PhysicsOptions, get_vehicle
 from paths import get_path
-from tflsim.compare import BackendComparison, compare_backends
-from tflsim.simulation import InitialCondition, SimulationOptions
+from tflsim.runs.compare import BackendComparison, compare_backends
+from tflsim.runs.simulation import InitialCondition, SimulationOptions
 
 TIMESTEPS = (2e-3, 1e-3, 5e-4, 2.5e-4)
 PERIOD = 2e-3

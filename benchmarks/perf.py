@@ -1,11 +1,11 @@
-"""Speed against the references of the speed issue, measured in one run.
+"""Speed against references (raw stepping, another env, the same loop at another size), measured in one run.
 
 Prints the Markdown section recorded in BENCHMARKS.md:
 
     python benchmarks/perf.py > /tmp/perf.md
 
 1. One vehicle, control at every physics step, recording on, against the raw mj_step loop.
-2. Many vehicles (tflsim.fleet, 2 threads) against raw stepping of the same fleet models, N = 10 .. 10,000
+2. Many vehicles (tflsim.runs.fleet, 2 threads) against raw stepping of the same fleet models, N = 10 .. 10,000
    (five rounds of every N, best of each), and the fleet's cost per vehicle-step across N.
 3. The gymnasium env step against gymnasium's InvertedPendulum-v5 step, and the batched vector env against
    the fleet and raw stepping (ten interleaved rounds).
@@ -37,10 +37,10 @@ from controllers import make_controller
 from models import PhysicsOptions, VehiclePhysics, get_vehicle
 from models.fleet import Fleet, shards
 from paths import get_path, spline_through
-from tflsim.fleet import simulate_fleet
-from tflsim.mujoco_c import mj_step_external, timers_off
-from tflsim.recording import RecordingWriter
-from tflsim.simulation import InitialCondition, SimulationOptions, end_step, simulate
+from tflsim.kernels.mujoco_c import mj_step_external, timers_off
+from tflsim.recording.writer import RecordingWriter
+from tflsim.runs.fleet import simulate_fleet
+from tflsim.runs.simulation import InitialCondition, SimulationOptions, end_step, simulate
 
 
 @numba.njit(nogil=True)
@@ -326,7 +326,7 @@ def path_length() -> list[str]:
     for count in (40, 100_000):
         angle = np.linspace(0.0, 2 * np.pi, count, endpoint=False)
         loop = spline_through(np.c_[800 * np.cos(angle), 500 * np.sin(angle)], closed=True, name=f"{count}")
-        runs = [  # best of three: a run is ~25 ms, not much longer than this machine's hiccups
+        runs = [  # best of three: a run is short, not much longer than this machine's hiccups
             simulate(car, loop, make_controller("tfl", car, loop), options=SimulationOptions(duration=4.0))
             for _ in range(3)
         ]
@@ -338,7 +338,7 @@ def path_length() -> list[str]:
 
 
 def bench_workers() -> list[str]:
-    from tflsim.bench import default_matrix, run_matrix
+    from tflsim.bench.matrix import default_matrix, run_matrix
 
     cases = default_matrix(quick=True)
     run_matrix(cases, workers=2)  # compiles (or loads) every vehicle's loop outside the timing

@@ -22,8 +22,8 @@ from matplotlib.figure import Figure
 from controllers import make_controller
 from models import get_vehicle
 from paths import get_path
-from tflsim.metrics import metrics
-from tflsim.simulation import SimulationOptions, simulate
+from tflsim.runs.simulation import SimulationOptions, simulate
+from tflsim.sim.metrics import metrics
 
 STALL = "stall:start=10,duration=5,speed=0.2"
 RUNS = (

@@ -20,7 +20,7 @@ from common import machine
 from controllers import make_controller
 from models import get_vehicle
 from paths import get_path
-from tflsim.ideal import sampled_run
+from tflsim.sim.ideal import sampled_run
 
 
 def lap_errors(controller_name: str, options: dict, *, dt: float = 0.005) -> tuple[float, float, bool]:

@@ -6,6 +6,7 @@ recording, environments, CLI).
 """
 
 import os
+import sys
 
 __version__ = "0.1.0"
 
@@ -36,10 +37,93 @@ def _register_envs() -> None:
         if env_id not in gymnasium.registry:
             gymnasium.register(
                 id=env_id,
-                entry_point="tflsim.env:PathFollowingEnv",
-                vector_entry_point="tflsim.vector_env:PathFollowingVectorEnv",
+                entry_point="tflsim.envs.env:PathFollowingEnv",
+                vector_entry_point="tflsim.envs.vector:PathFollowingVectorEnv",
                 kwargs={"vehicle": name},
             )
 
 
-_register_envs()
+def _started_by_the_command_line() -> bool:
+    """Whether the ``tflsim`` console script is importing this package (its ``main`` not yet running)."""
+    return bool(sys.argv) and os.path.basename(sys.argv[0]) == "tflsim"
+
+
+def _register_envs_quietly_interruptible() -> None:
+    """:func:`_register_envs`, which imports gymnasium and the vehicle models (most of the package's
+    import time). The console script imports this package before :func:`tflsim.cli.command_line.main` handles
+    interrupts: there a Ctrl-C or SIGTERM meanwhile ends it as main would (one line, exit 130,
+    nothing written), not with a traceback of the import it cut. A library import is left alone."""
+    if not _started_by_the_command_line():
+        _register_envs()
+        return
+    import signal
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        _register_envs()
+    except KeyboardInterrupt:
+        print("tflsim: interrupted while starting; nothing was written", file=sys.stderr)
+        raise SystemExit(130) from None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+_register_envs_quietly_interruptible()
+
+
+#: Modules by their names before tflsim's sub-packages: importable for one release, with a
+#: DeprecationWarning naming the new place (a name that is now a package forwards its attributes).
+MOVED = {
+    "tflsim.rules": "tflsim.sim.rules", "tflsim.result": "tflsim.sim.result", "tflsim.rollout": "tflsim.sim.rollout",
+    "tflsim.scenarios": "tflsim.sim.scenarios", "tflsim.ideal": "tflsim.sim.ideal",
+    "tflsim.metrics": "tflsim.sim.metrics", "tflsim.compiled_loop": "tflsim.kernels.closed_loop",
+    "tflsim.compiled_env": "tflsim.kernels.env_step", "tflsim.compiled_run": "tflsim.kernels.drivers",
+    "tflsim.packed": "tflsim.kernels.packing", "tflsim.mujoco_c": "tflsim.kernels.mujoco_c",
+    "tflsim.simulation_compiled": "tflsim.kernels.fast_path", "tflsim.env_batch": "tflsim.kernels.env_batch",
+    "tflsim.simulation": "tflsim.runs.simulation", "tflsim.compare": "tflsim.runs.compare",
+    "tflsim.fleet": "tflsim.runs.fleet", "tflsim.playback": "tflsim.recording.playback",
+    "tflsim.viewer": "tflsim.recording.viewer", "tflsim.outline": "tflsim.recording.outline",
+    "tflsim.env": "tflsim.envs.env", "tflsim.vector_env": "tflsim.envs.vector", "tflsim.policy": "tflsim.envs.policy",
+    "tflsim.report": "tflsim.bench.report", "tflsim.reproduce_chapter3": "tflsim.reproduce.chapter3",
+    "tflsim.reproduce_chapter4": "tflsim.reproduce.chapter4", "tflsim.reproduce_formulas": "tflsim.reproduce.formulas",
+    "tflsim.claims": "tflsim.reproduce.claims",
+}  # fmt: skip
+
+
+def moved_module(old: str, new: str) -> object:
+    """Module ``new`` for a caller that imported it by its former name ``old``, with a warning."""
+    import importlib
+    import warnings
+
+    warnings.warn(
+        f"{old} is now {new}; import it from there (the old name goes in the next release)",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+    return importlib.import_module(new)
+
+
+class _MovedModules:
+    """Finds the former module names of :data:`MOVED` (a meta path finder and loader)."""
+
+    @staticmethod
+    def find_spec(fullname: str, path: object = None, target: object = None) -> object:
+        if fullname not in MOVED:
+            return None
+        import importlib.util
+
+        return importlib.util.spec_from_loader(fullname, _MovedModules)
+
+    @staticmethod
+    def create_module(spec: object) -> object:
+        return moved_module(spec.name, MOVED[spec.name])
+
+    @staticmethod
+    def exec_module(module: object) -> None:
+        """Nothing to run: the module is the new one, already imported."""
+
+
+sys.meta_path.append(_MovedModules)

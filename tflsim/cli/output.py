@@ -1,0 +1,53 @@
+"""What the commands print beside their results: the progress bar and the metrics block."""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from collections.abc import Callable, Iterator, Mapping
+
+#: The metrics a run's and a recording's summary print, in this order.
+PRINTED_METRICS = (
+    "e_rms_m",
+    "e_max_m",
+    "t_converge_s",
+    "e_max_converged_m",
+    "invariance_error_m",
+    "completion",
+    "lap_time_s",
+    "u_rms",
+    "saturated_steps",
+    "singular_steps",
+    "max_lateral_slip_mps",
+    "steps_per_s",
+    "tolerance_m",
+)
+
+
+@contextlib.contextmanager
+def progress_bar(*, enabled: bool, label: str) -> Iterator[Callable[[float], None] | None]:
+    """A terminal progress bar fed with fractions done (None when disabled: piped or --json)."""
+    if not enabled:
+        yield None
+        return
+    from tqdm import tqdm
+
+    with tqdm(
+        total=1000,
+        desc=label,
+        unit="",
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+        file=sys.stderr,
+        leave=False,
+    ) as bar:
+
+        def update(fraction: float) -> None:
+            bar.update(round(fraction * 1000) - bar.n)
+
+        yield update
+
+
+def print_metrics(values: Mapping[str, float]) -> None:
+    """Print :data:`PRINTED_METRICS` of ``values``, one a line."""
+    for key in PRINTED_METRICS:
+        print(f"  {key:22s} {values[key]:.6g}")

@@ -1,0 +1,1 @@
+"""The gymnasium environments: one vehicle, the batched vector env, controllers as policies."""

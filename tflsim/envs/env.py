@@ -1,0 +1,444 @@
+"""Gymnasium environments: one vehicle following a path, stepped by the simulator's own core.
+
+A step is one compiled call (:class:`tflsim.kernels.env_batch.EnvBatch`) on the mujoco backend without
+a scenario, else the Python step on :class:`tflsim.sim.rollout.Rollout`; the two give the same
+numbers to 1e-9 (tested), and the Python step reproduces ``tflsim run --loop python`` bit for bit.
+One difference: in the observation that ends an episode by divergence, the compiled step
+evaluates the transverse coordinates at the last foot point, the Python step at a fresh one.
+
+Registered ids (after ``import tflsim``, or ``gymnasium.make("tflsim:tflsim/Car-v0")``):
+``tflsim/<Vehicle>-v0`` for every registered vehicle: ``tflsim/Unicycle-v0``, ``tflsim/Car-v0``,
+``tflsim/Hovercraft-v0``, ``tflsim/Trailer-v0``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from controllers.tfl import TFLController
+from models import PhysicsOptions, get_vehicle
+from paths import Path, get_path
+from paths.compiled import path_data
+from tflsim.envs.render import TopView, record_episode
+from tflsim.envs.task import DEFAULT_PATHS, curvature_table
+from tflsim.kernels import closed_loop as loop
+from tflsim.kernels.drivers import Plant, joint_plant, own_model_plant
+from tflsim.kernels.env_batch import EnvBatch, EnvTask, Feet, checked_action, projection_of
+from tflsim.kernels.env_step import ARC, CODE, DIST, PROGRESS, REWARD, SLIP, T
+from tflsim.kernels.source import generated
+from tflsim.runs.simulation import InitialCondition
+from tflsim.sim import rules
+from tflsim.sim.result import Result, RowLog, build_result
+from tflsim.sim.rollout import Rollout
+from tflsim.sim.scenarios import get_scenario
+
+
+class PathFollowingEnv(gym.Env):
+    """A vehicle of the thesis following a path; the action is the vehicle's input ``u``.
+
+    ## Action space
+
+    ``Box(-u_max, u_max, (1,), float64)``: the input of the vehicle (``vehicle.spec.input``):
+    yaw rate (unicycle, trailer; rad/s), steering rate (car; rad/s), yaw torque (hovercraft; N m).
+
+    ## Observation space
+
+    ``Box(-inf, inf, (3 + K + r [+ n],), float64)``, from the state as measured (with any noise):
+
+    ======  ==============================================================  ======
+    index   observation                                                     unit
+    ======  ==============================================================  ======
+    0       signed cross-track error of the output point (left +)           m
+    1       heading error: direction of the output point's motion minus     rad
+            the path's tangent at its closest point, in (-pi, pi]
+    2       speed of the output point over the last control period          m/s
+            (at reset: the model's at nominal speed)
+    3..     path curvature at the K look-ahead distances ahead of the       1/m
+            closest point (``lookahead``, m; clamped to an open path's end;
+            interpolated from a table every 0.5 m or finer)
+    ..      transverse coordinates xi_1..xi_r = (alpha, L_f alpha, ...)      m, m/s,
+            of the TFL law (alpha: signed distance; the trailer's r = 3      m/s^2
+            is Remark 4.4.2's approximation), at the measured speed
+            where the scenario measures it
+    ..      the raw state x (only with ``include_state=True``)              per state
+    ======  ==============================================================  ======
+
+    ## Rewards
+
+    Per step of ``control_period`` dt: ``progress_weight * ds - (error_weight * e^2 +
+    effort_weight * u^2) * dt``, ds the arc length gained (m), e the cross-track error (m).
+
+    ## Starting state
+
+    On the path, then offset sideways by ``U(-a, a)`` m, ``a = min(offset_range, tube / 2)``,
+    and in heading by ``U(-heading_range, heading_range)`` rad; at arc length ``U(0, L)`` on a
+    closed path (``random_start=True``), else 0. ``reset(options={"s": .., "offset": ..,
+    "heading_offset": .., "state": (..)})`` sets them exactly. The same seed gives the same episode.
+
+    ## Episode end
+
+    Terminated: the output point leaves the path's tube, the state leaves its valid set
+    (singular), or the simulation diverges. Truncated: the end of an open path, or
+    ``time_limit`` s (default 1.5 x the path's length at the vehicle's speed).
+
+    Args:
+      vehicle: a registered vehicle name. vehicle_params: its parameters (SI).
+      path: a path spec or a :class:`paths.Path`; default per vehicle (:data:`DEFAULT_PATHS`).
+      backend: ``"mujoco"`` or ``"ode"``. control_period: s. physics: MuJoCo options.
+      scenario: disturbances (``tflsim.sim.scenarios.get_scenario`` spec).
+      lookahead: curvature look-ahead distances, m (default 0, 1, 2, 4 x the vehicle's
+        path speed x 1 s).
+      include_state, include_transverse: observation parts.
+      render_mode: ``"rgb_array"`` (MuJoCo's offscreen renderer, a top view following the
+        vehicle) or ``"rerun"`` (each episode written to ``rrd_path``, formatted with ``episode``).
+      compiled: step in compiled code (:mod:`tflsim.kernels.env_step`: one call a step, 10-15x
+        faster, the same numbers to 1e-9) or in Python (``False``); ``None``: compiled where it
+        applies (the mujoco backend, no scenario, a path with compiled geometry).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "rerun"], "render_fps": 30}
+
+    def __init__(
+        self,
+        vehicle: str = "car",
+        path: str | Path | None = None,
+        *,
+        vehicle_params: dict[str, float] | None = None,
+        backend: str = "mujoco",
+        control_period: float = 0.01,
+        physics: PhysicsOptions = PhysicsOptions(),
+        scenario: str = "none",
+        time_limit: float | None = None,
+        offset_range: float = 1.0,
+        heading_range: float = 0.1,
+        random_start: bool = True,
+        progress_weight: float = 1.0,
+        error_weight: float = 1.0,
+        effort_weight: float = 0.01,
+        lookahead: Sequence[float] | None = None,
+        include_state: bool = False,
+        include_transverse: bool = True,
+        render_mode: str | None = None,
+        rrd_path: str = "tflsim-episode-{episode}.rrd",
+        render_size: tuple[int, int] = (480, 640),
+        compiled: bool | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        if not control_period > 0:
+            raise ValueError(f"control_period must be > 0 s, got {control_period!r}")
+        self.vehicle = get_vehicle(vehicle, **(vehicle_params or {}))
+        self.path = get_path(path if path is not None else DEFAULT_PATHS.get(vehicle, self.vehicle.spec.analysis_path))
+        self.rollout = Rollout(
+            self.vehicle,
+            self.path,
+            backend=backend,
+            period=control_period,
+            physics=physics,
+            disturbances=get_scenario(scenario),
+        )
+        self.control_period = control_period
+        self.render_mode, self.rrd_path, self.render_size = render_mode, rrd_path, render_size
+        self.offset_range, self.heading_range, self.random_start = offset_range, heading_range, random_start
+        self.weights = (progress_weight, error_weight, effort_weight)
+        self.include_state, self.include_transverse = include_state, include_transverse
+        on_path = InitialCondition().resolve(self.vehicle, self.path)
+        self.nominal_speed = float(np.linalg.norm(self.vehicle.output_velocity(on_path)))
+        self.lookahead = np.asarray(
+            lookahead if lookahead is not None else [0.0, 1.0, 2.0, 4.0] * np.array(self.nominal_speed), dtype=float
+        )
+        self._curvature_s, self._curvature = curvature_table(self.path)
+        self.time_limit = time_limit if time_limit is not None else 1.5 * self.path.length / self.nominal_speed
+        self._lower, self._upper = self.vehicle.state_bounds()
+        self._transverse = None
+        if include_transverse:
+            degree = self.vehicle.spec.approximate_relative_degree
+            self._transverse = TFLController(self.vehicle, self.path, relative_degree=degree)
+        limit = self.vehicle.input_limit
+        # float64: an action is applied exactly as given (a controller acting through the env
+        # reproduces tflsim run bit for bit).
+        self.action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
+        size = 3 + len(self.lookahead) + (self._transverse.law.relative_degree if self._transverse else 0)
+        size += self.vehicle.n if include_state else 0
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
+        # The compiled step's row: the observation, the state twice, the output point (env_step.observe).
+        n = self.vehicle.n
+        self._row_parts = (
+            slice(0, size),
+            slice(size, size + n),
+            slice(size + n, size + 2 * n),
+            slice(size + 2 * n, None),
+        )
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / control_period))}
+        self.episode = 0
+        self._top_view: TopView | None = None  # made by the first render()
+        self._ended = True
+        self._task = self._compiled_task(compiled, scenario)
+        self._batch: EnvBatch | None = None  # the compiled step's batch of one, from the first reset
+
+    def _compiled_task(self, compiled: bool | None, scenario: str) -> EnvTask | None:
+        """The compiled step's task, or ``None`` for the Python step.
+
+        Raises:
+          ValueError: ``compiled=True`` where the compiled step does not apply (names why).
+        """
+        why = ""
+        if self.rollout.plant.backend != "mujoco":
+            why = "the ode backend steps in Python"
+        elif self.rollout.disturbances.parts:
+            why = f"scenario {scenario!r} acts in the Python step"
+        else:
+            try:
+                data = path_data(self.path)
+            except TypeError as error:
+                why = str(error)
+        if why:
+            if compiled:
+                raise ValueError(f"compiled=True does not apply here: {why}; pass compiled=None or False")
+            return None
+        if compiled is False:
+            return None
+        relative_degree = self.vehicle.spec.approximate_relative_degree
+        return EnvTask(
+            vehicle=self.vehicle,
+            path=self.path,
+            path_data=data,
+            module=generated(self.vehicle.spec, relative_degree),
+            period=self.control_period,
+            weights=self.weights,
+            time_limit=self.time_limit,
+            lookahead=self.lookahead,
+            curvature=(self._curvature_s, self._curvature),
+            observe_xi=self._transverse.law.relative_degree if self._transverse else 0,
+            observe_state=self.include_state,
+            max_slip_ratio=self.rollout.max_slip_ratio,
+        )
+
+    def _plant_now(self) -> Plant:
+        """The rollout's model and the data its reset made, for the compiled step."""
+        plant = self.rollout.plant
+        if plant.fleet is not None:
+            return joint_plant(plant.fleet, plant.data)
+        return own_model_plant(plant.physics, plant.data)
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        self._finish_recording()
+        options = dict(options or {})
+        unknown = set(options) - {"s", "offset", "heading_offset", "state"}
+        if unknown:
+            raise ValueError(f"reset options {sorted(unknown)} unknown; use s, offset, heading_offset or state")
+        a = min(self.offset_range, self.path.tube_radius / 2)
+        drawn = {
+            "offset": float(self.np_random.uniform(-a, a)),
+            "heading_offset": float(self.np_random.uniform(-self.heading_range, self.heading_range)),
+            "s": float(self.np_random.uniform(0.0, self.path.length))
+            if self.path.closed and self.random_start
+            else 0.0,
+        }
+        state = options.pop("state", None)
+        initial = InitialCondition(**{**drawn, **options}, state=None if state is None else tuple(state))
+        self.initial = initial
+        self.rollout.seed = int(self.np_random.integers(2**63 - 1))
+        self.rollout.reset(initial.resolve(self.vehicle, self.path), near_s=initial.near_s)
+        if self._transverse is not None:
+            self._transverse.reset()
+        self.episode += 1
+        self._ended, self._reason, self._failed = False, "", False
+        self._measured = self.rollout.measured_state()
+        self._previous_output = None
+        if self._task is not None:
+            if self._batch is None:
+                self._batch = EnvBatch(self._task, self._plant_now(), rows=1024)
+            else:
+                self._batch.use(self._plant_now())  # a new MjData each reset: repack
+            self._batch.start(np.array([0]), self.rollout.x[None], feet=Feet.of([self.rollout.projection]))
+            row = self._batch.obs[0].copy()
+            return row[self._row_parts[0]], self._info_compiled("", self._batch.report[0].tolist(), row)
+        return self._observation(), self._info("")
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self._ended:
+            raise RuntimeError("the episode has ended; call reset() first")
+        value = checked_action(action, (1,)).item()
+        batch = self._batch
+        if batch is not None:  # the compiled step (tflsim.kernels.env_batch): one call
+            batch.u[0] = value
+            batch.step()
+            report = batch.report[0].tolist()  # one conversion for every number read below
+            if report[CODE] != loop.RUNNING:
+                self._end_compiled(int(report[CODE]), report)
+                terminated = self._failed
+                truncated = not terminated
+            else:
+                terminated = truncated = False
+            row = batch.obs[0].copy()  # one copy: the observation and the info's arrays are views of it
+            return (
+                row[self._row_parts[0]],
+                report[REWARD],
+                terminated,
+                truncated,
+                self._info_compiled(self._reason, report, row),
+            )
+        u = min(max(value, -self.vehicle.input_limit), self.vehicle.input_limit)
+        before = self.rollout.progress
+        reason = self.rollout.apply(u)
+        terminated = bool(reason)
+        truncated = False
+        if not reason:
+            reason = self.rollout.left_tube()
+            if not reason and (np.any(self.rollout.x < self._lower) or np.any(self.rollout.x > self._upper)):
+                reason = rules.reason(rules.SINGULAR, t=self.rollout.t, words=rules.EPISODE_REASONS)
+            terminated = bool(reason)
+        if not reason:
+            reason = "" if self.path.closed else self.rollout.completed(1.0)
+            if not reason and self.rollout.t >= self.time_limit - 1e-9:
+                reason = rules.EPISODE_REASONS[rules.TIME_LIMIT]
+            truncated = bool(reason)
+        w_progress, w_error, w_effort = self.weights
+        e = self.rollout.projection.distance if not terminated or math.isfinite(self.rollout.projection.distance) else 0
+        reward = rules.step_reward(
+            w_progress, w_error, w_effort, self.rollout.progress - before, e, u, self.control_period
+        )
+        self._measured = self.rollout.measured_state() if not (terminated and "diverged" in reason) else self.rollout.x
+        if terminated or truncated:
+            self._ended = True
+            self.rollout.record(math.nan)
+            self._reason, self._failed = reason, terminated
+            self._finish_recording()
+        return self._observation(), float(reward), terminated, truncated, self._info(reason)
+
+    def _end_compiled(self, code: int, report: list[float]) -> None:
+        """The compiled step's episode ended with ``code``."""
+        self._ended = True
+        self._reason = rules.reason(
+            code, t=report[T], e=abs(report[DIST]), slip=report[SLIP], words=rules.EPISODE_REASONS
+        )
+        self._failed = code not in (loop.FINISHED, rules.TIME_LIMIT)
+        self._finish_recording()
+
+    def _info_compiled(self, reason: str, report: list[float], row: np.ndarray) -> dict[str, Any]:
+        """:meth:`_info` from the compiled step's ``report`` (its row as a list) and the copy ``row``
+        of its observation row (the state twice and the output point follow the observation)."""
+        _, state, true_state, output = self._row_parts
+        return {
+            "state": row[state],
+            "true_state": row[true_state],
+            "time": report[T],
+            "s": report[ARC],
+            "progress": report[PROGRESS],
+            "cross_track_error": report[DIST],
+            "measured_speed_factor": 1.0,
+            "projection": projection_of(report, self.path),
+            "output": row[output],
+            "reason": reason,
+        }
+
+    def _true_state(self) -> np.ndarray:
+        return self._batch.x[0] if self._batch is not None else self.rollout.x
+
+    def _log(self) -> RowLog:
+        """The episode's rows so far."""
+        if self._batch is None:
+            return self.rollout.log
+        return RowLog.from_table(self.vehicle.n, self._batch.row_table())
+
+    def episode_result(self) -> Result:
+        """The episode so far as a :class:`~tflsim.sim.result.Result` (the simulator's type)."""
+        extra_row = None
+        if not self._ended:
+            extra_row = self.rollout.row(math.nan) if self._batch is None else self._current_row()
+        return build_result(
+            self._log(),
+            self.path,
+            target_progress=self.path.length if self.path.closed else self.rollout.target_progress,
+            started_on_path=self.initial.on_path,
+            status="failed" if self._failed else "ok",
+            reason=self._reason or "running",
+            wall_time=math.nan,
+            extra_row=extra_row,
+        )
+
+    def _current_row(self) -> tuple:
+        """:meth:`tflsim.sim.rollout.Rollout.row` of the compiled step's state, with no input."""
+        b = self._batch
+        t = int(b.steps[0]) * self.control_period
+        return t, b.x[0], math.nan, b.dist[0], b.progress[0], False, False, b.slip[0], b.y[0], b.s_last[0], ()
+
+    # ------------------------------------------------------------------ observation
+    def _observation(self) -> np.ndarray:
+        x = self._measured
+        y = self.vehicle.output(x)
+        projection = self.path.project(y, hint=self.rollout.projection) if x is not self.rollout.x else None
+        projection = projection or self.rollout.projection
+        velocity = self.vehicle.output_velocity(x)
+        ahead = projection.s + self.lookahead
+        ahead = np.mod(ahead, self.path.length) if self.path.closed else np.clip(ahead, 0.0, self.path.length)
+        curvatures = np.interp(ahead, self._curvature_s, self._curvature)
+        tx, ty = projection.tangent
+        heading_error = math.atan2(tx * velocity[1] - ty * velocity[0], tx * velocity[0] + ty * velocity[1])
+        # Speed from the output point's motion over the last period (the model's own velocity would
+        # assume the nominal speed, e.g. during a stall).
+        previous = getattr(self, "_previous_output", None)
+        speed = (
+            float(np.hypot(*velocity)) if previous is None else float(np.hypot(*(y - previous))) / self.control_period
+        )
+        self._previous_output = y
+        parts = [[projection.distance, heading_error, speed], curvatures]
+        if self._transverse is not None:
+            self._transverse.observe_speed(self.rollout.disturbances.measured_speed_factor(self.rollout.t))
+            xi, _, _, _ = self._transverse.transverse(x)
+            parts.append(np.nan_to_num(np.asarray(xi, dtype=float), nan=0.0, posinf=0.0, neginf=0.0))
+        if self.include_state:
+            parts.append(x)
+        return np.concatenate([np.asarray(p, dtype=float).reshape(-1) for p in parts])
+
+    def _info(self, reason: str) -> dict[str, Any]:
+        return {
+            "state": self._measured.copy(),
+            "true_state": self.rollout.x.copy(),
+            "time": self.rollout.t,
+            "s": self.rollout.projection.s,
+            "progress": self.rollout.progress,
+            "cross_track_error": self.rollout.projection.distance,
+            "measured_speed_factor": self.rollout.disturbances.measured_speed_factor(self.rollout.t),
+            # The true output point's projection, when the measured state is the true one.
+            "projection": self.rollout.projection if self._measured is self.rollout.x else None,
+            "output": self.rollout.y,
+            "reason": reason,
+        }
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._top_view is None:
+            self._top_view = TopView(self.vehicle, self.path, self.render_size)
+        return self._top_view.frame(self._true_state())
+
+    def _finish_recording(self) -> None:
+        if self.render_mode != "rerun" or not getattr(self, "initial", None) or len(self._log()) == 0:
+            return
+        if getattr(self, "_recorded_episode", None) == self.episode:
+            return
+        self._recorded_episode = self.episode
+        record_episode(
+            self.episode_result(),
+            self.path,
+            self.rrd_path.format(episode=self.episode),
+            vehicle=self.vehicle,
+            episode=self.episode,
+            backend=self.rollout.plant.backend,
+        )
+
+    def close(self) -> None:
+        self._finish_recording()
+        if self._top_view is not None:
+            self._top_view.close()
+            self._top_view = None

@@ -1,0 +1,291 @@
+"""A batched gymnasium vector environment: N vehicles in one process, stepped together.
+
+``gymnasium.make_vec("tflsim/Car-v0", num_envs=N, vectorization_mode="vector_entry_point")``
+gives this class: the N vehicles are copies in :class:`models.fleet.Fleet` models (joint
+servos, linear cost; one per thread), and each step (servo targets, physics, checks,
+projection, rewards, episode ends, observations) is one compiled call per model
+(:class:`tflsim.kernels.env_batch.EnvBatch`, the single environment's kernel), instead of N Python
+environments.
+Observations, actions, rewards and episode ends are those of :class:`tflsim.envs.env.PathFollowingEnv`
+with ``physics=PhysicsOptions(actuation="joint")`` (without ``include_state`` or scenarios);
+finished sub-environments reset on the next step (gymnasium's next-step autoreset).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import mujoco
+import numba
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from controllers.synthesis import abstract_law
+from models import PhysicsOptions, get_vehicle
+from paths import Path, get_path
+from paths import compiled as compiled_paths
+from paths.compiled import path_data
+from tflsim.envs.task import DEFAULT_PATHS, curvature_table
+from tflsim.kernels import closed_loop as loop
+from tflsim.kernels.drivers import fleet_plant
+from tflsim.kernels.env_batch import EnvBatch, EnvTask, Feet, ShardedStep, checked_action, project_points
+from tflsim.kernels.source import generated
+from tflsim.runs.simulation import InitialCondition, place_beside
+from tflsim.sim.rules import TIME_LIMIT
+
+
+def _frame(row: list[float]) -> dict[str, Any]:
+    """:func:`place_beside`'s frame from a row of :func:`paths.compiled.frames_at`."""
+    tx, ty = row[compiled_paths.FRAME_TX], row[compiled_paths.FRAME_TY]
+    point = (row[compiled_paths.FRAME_X], row[compiled_paths.FRAME_Y])
+    return {"point": point, "T": (tx, ty), "N": (-ty, tx), "kappa": row[compiled_paths.FRAME_KAPPA]}
+
+
+class _Starts(NamedTuple):
+    """Starts of k vehicles: states (k, n), their motion at zero input f(x) (k, n), output points
+    (k, 2), m, and those points' projections."""
+
+    states: np.ndarray
+    drifts: np.ndarray
+    outputs: np.ndarray
+    feet: Feet
+
+
+class PathFollowingVectorEnv(VectorEnv):
+    """``num_envs`` copies of :class:`tflsim.envs.env.PathFollowingEnv`'s task, batched.
+
+    Args: as :class:`tflsim.envs.env.PathFollowingEnv` (``vehicle``, ``path``, ``vehicle_params``,
+    ``control_period``, ``physics``, ``time_limit``, ``offset_range``, ``heading_range``,
+    ``random_start``, the reward weights, ``lookahead``), plus ``num_envs`` and ``threads`` (fleet
+    models stepped in parallel, in one compiled call on numba's threads: a few us a step, so they
+    pay off from tens of vehicles a thread; where numba has no thread-safe layer (OpenMP or TBB),
+    and in a forked child of a process that used them, on Python threads, ~0.13 ms a step); the
+    physics is always the fleet's joint servos (``physics.actuation`` is set to ``"joint"``).
+
+    :meth:`step` takes actions of the batched action space's shape ``(num_envs, 1)``, as gymnasium's
+    vector API does, not ``(num_envs,)``; another shape or a non-finite action is a ``ValueError``
+    and steps nothing.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012 (gymnasium's convention)
+
+    def __init__(
+        self,
+        num_envs: int,
+        vehicle: str = "car",
+        path: str | Path | None = None,
+        *,
+        vehicle_params: dict[str, float] | None = None,
+        control_period: float = 0.01,
+        physics: PhysicsOptions = PhysicsOptions(),
+        time_limit: float | None = None,
+        offset_range: float = 1.0,
+        heading_range: float = 0.1,
+        random_start: bool = True,
+        progress_weight: float = 1.0,
+        error_weight: float = 1.0,
+        effort_weight: float = 0.01,
+        lookahead: Sequence[float] | None = None,
+        threads: int = 1,
+    ) -> None:
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be at least 1, got {num_envs}")
+        if not (isinstance(threads, int) and threads >= 1):
+            raise ValueError(f"threads must be a whole number >= 1, got {threads!r}")
+        self.num_envs = num_envs
+        self.vehicle = get_vehicle(vehicle, **(vehicle_params or {}))
+        self.path = get_path(path if path is not None else DEFAULT_PATHS.get(vehicle, self.vehicle.spec.analysis_path))
+        self.control_period = control_period
+        relative_degree = self.vehicle.spec.approximate_relative_degree
+        r = abstract_law(self.vehicle.spec, relative_degree)[0].relative_degree
+        self._physics = dataclasses.replace(physics, actuation="joint")
+        on_path = InitialCondition().resolve(self.vehicle, self.path)
+        nominal = float(np.linalg.norm(self.vehicle.output_velocity(on_path)))
+        self.lookahead = np.asarray(lookahead if lookahead is not None else [0.0, 1.0, 2.0, 4.0] * np.array(nominal))
+        self.time_limit = time_limit if time_limit is not None else 1.5 * self.path.length / nominal
+        self.offset_range, self.heading_range, self.random_start = offset_range, heading_range, random_start
+        self.weights = (progress_weight, error_weight, effort_weight)
+        self._task = EnvTask(
+            vehicle=self.vehicle,
+            path=self.path,
+            path_data=path_data(self.path),
+            module=generated(self.vehicle.spec, relative_degree),
+            period=control_period,
+            weights=self.weights,
+            time_limit=self.time_limit,
+            lookahead=np.asarray(self.lookahead, dtype=float),
+            curvature=curvature_table(self.path),
+            observe_xi=r,
+            observe_state=False,
+            info=False,
+        )
+        limit = self.vehicle.input_limit
+        self.single_action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
+        size = (self._task.observation_size,)
+        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, shape=size, dtype=np.float64)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._action_shape = self.action_space.shape
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.threads = threads
+        self._batches: list[tuple[slice, EnvBatch]] | None = None
+        self._shared: dict[str, np.ndarray] = {}  # the batches' SHAREABLE arrays, (N, ...): row blocks each
+        self._sharded: ShardedStep | None = None  # the shards stepped in one call on numba's threads
+        self._pool: ThreadPoolExecutor | None = None  # else on Python threads (see _advance)
+        self._pool_pid = 0  # the process whose threads the pool has
+
+    def _draw(self, which: np.ndarray, options: dict[str, Any]) -> _Starts:
+        """Starts for sub-environments ``which`` (k,), their output points projected by Newton from
+        the foot each was placed beside (the cold search where it fails). The path's frames and the
+        projections are compiled calls for all of them, the twin's drifts and output points one
+        vectorised call; only the placing goes vehicle by vehicle. (The compiled frames agree with
+        :meth:`InitialCondition.resolve`'s :meth:`paths.Path.frenet` to ~1e-11 m, not bit for bit.)"""
+        a = min(self.offset_range, self.path.tube_radius / 2)
+        low, high = [-a, -self.heading_range], [a, self.heading_range]
+        if self.path.closed and self.random_start:
+            low, high = [*low, 0.0], [*high, self.path.length]
+        # One (k, 2 or 3) draw: the numbers one draw per vehicle and quantity gives, in that order.
+        drawn = self.np_random.uniform(low, high, size=(len(which), len(low)))
+        starts = {"offset": drawn[:, 0], "heading_offset": drawn[:, 1]}
+        starts["s"] = drawn[:, 2] if drawn.shape[1] == 3 else np.zeros(len(which))
+        for key in starts.keys() & options.keys():
+            given = np.asarray(options[key], dtype=float)
+            if given.size != self.num_envs:
+                raise ValueError(
+                    f"reset option {key!r} needs {self.num_envs} numbers, one per sub-environment, "
+                    f"got shape {given.shape}"
+                )
+            starts[key] = given.reshape(-1)[which]
+        frames = np.empty((len(which), 7))
+        compiled_paths.frames_at(self._task.path_data, np.ascontiguousarray(starts["s"]), frames)
+        offsets, headings = starts["offset"].tolist(), starts["heading_offset"].tolist()
+        placed = [
+            place_beside(self.vehicle, _frame(row), offset=offset, heading_offset=heading)
+            for row, offset, heading in zip(frames.tolist(), offsets, headings)
+        ]
+        states = np.array(placed).reshape(len(which), self.vehicle.n)
+        drifts, outputs = self.vehicle.drifts_and_outputs(states)
+        u, segments = frames[:, compiled_paths.FRAME_U], frames[:, compiled_paths.FRAME_SEGMENT].astype(np.int64)
+        feet = project_points(self._task, outputs, u=u, segment=segments)
+        return _Starts(states, drifts, outputs, feet)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Reset every sub-environment; ``options`` may give ``s``, ``offset``, ``heading_offset`` as (N,)."""
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"s", "offset", "heading_offset"}
+        if unknown:
+            raise ValueError(f"reset options {sorted(unknown)} unknown; use s, offset or heading_offset (each (N,))")
+        which = np.arange(self.num_envs)
+        for _, batch in self._batches or ():  # the same seed, the same episodes: MuJoCo's data afresh too
+            mujoco.mj_resetData(batch.plant.model, batch.plant.data)
+        self._start(self._draw(which, options), which)
+        return self._observations(), {}
+
+    def step(self, actions: np.ndarray):
+        if self._batches is None:
+            raise RuntimeError("call reset() before step()")
+        u = checked_action(actions, self._action_shape, "actions")
+        shared = self._shared
+        restarts = _take_actions(u, shared["u"], shared["code"], loop.RUNNING)
+        restarting = np.flatnonzero(shared["code"] != loop.RUNNING) if restarts else None
+        self._advance()
+        if restarting is not None:  # gymnasium's next-step autoreset: these start over instead
+            self._start(self._draw(restarting, {}), restarting)
+        ends = (loop.RUNNING, loop.FINISHED, TIME_LIMIT)
+        return *_outcome(shared["code"], shared["reward"], shared["obs"], self._task.observation_size, ends), {}
+
+    def _start(self, starts: _Starts, which: np.ndarray) -> None:
+        """Put vehicles ``which`` (k,) at :meth:`_draw`'s ``starts``, moving as the twin does at zero input.
+
+        Raises:
+          ValueError: a start outside the path's tube.
+        """
+        if self._batches is None:  # the fleet models, built at the first reset, one per thread
+            count = self.num_envs
+            parts = [p for p in np.array_split(np.arange(count), min(self.threads, count)) if len(p)]
+            self._shared = {
+                "u": np.zeros(count), "code": np.zeros(count, dtype=np.int64), "reward": np.zeros(count),
+                "obs": np.zeros((count, self._task.row_width)),
+            }  # fmt: skip
+            self._batches = []
+            for p in parts:
+                rows = slice(int(p[0]), int(p[-1]) + 1)
+                plant = fleet_plant(self.vehicle, np.repeat(starts.states[:1], len(p), axis=0), self._physics)
+                shared = {name: array[rows] for name, array in self._shared.items()}
+                self._batches.append((rows, EnvBatch(self._task, plant, shared=shared)))
+            if len(self._batches) > 1:
+                self._sharded = ShardedStep([batch for _, batch in self._batches])
+        x, drifts = starts.states, starts.drifts
+        for rows, batch in self._batches:
+            mine = (which >= rows.start) & (which < rows.stop)
+            if mine.any():
+                local = which[mine] - rows.start
+                batch.plant.fleet.set_states(batch.plant.data, x[mine], drifts[mine], local)
+                feet = Feet(*(column[mine] for column in starts.feet))
+                batch.start(local, x[mine], feet=feet, drifts=drifts[mine], outputs=starts.outputs[mine])
+
+    def _observations(self) -> np.ndarray:
+        return self._shared["obs"][:, : self._task.observation_size].copy()
+
+    def _advance(self) -> None:
+        """One control period of every shard: in one call on numba's threads, or where they are not
+        usable (:meth:`ShardedStep.usable`) on a pool of Python threads, whose hand-off costs ~0.13 ms
+        a step."""
+        if self._sharded is not None:
+            if ShardedStep.usable():  # checked each step: the env may be stepped in a forked child
+                self._sharded.step()
+                return
+            self._sharded = None
+        if len(self._batches) == 1:
+            self._batches[0][1].step()
+            return
+        if self._pool is None or self._pool_pid != os.getpid():  # a forked child inherits no pool threads
+            self._pool, self._pool_pid = ThreadPoolExecutor(len(self._batches) - 1), os.getpid()
+        # The first shard on the calling thread: one hand-off less a step.
+        others = [self._pool.submit(batch.step) for _, batch in self._batches[1:]]
+        self._batches[0][1].step()
+        for future in others:
+            future.result()
+
+    def close_extras(self, **kwargs: Any) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+
+
+# A step's array work around the compiled call, compiled too: as numpy calls, ~40 us a step at 1,000
+# vehicles (each ~4x its cost in a warm loop: the physics has just evicted numpy's code and data).
+# The codes are arguments: numba's cache would keep constants of other files after they changed.
+@numba.njit(cache=True, nogil=True)
+def _take_actions(actions: np.ndarray, u: np.ndarray, code: np.ndarray, running: int) -> int:
+    """``actions`` (N, 1) into ``u`` (N,); returns how many sub-environments restart this step
+    (``code`` not ``running``)."""
+    restarts = 0
+    for i in range(actions.shape[0]):
+        u[i] = actions[i, 0]
+        restarts += code[i] != running
+    return restarts
+
+
+@numba.njit(cache=True, nogil=True)
+def _outcome(
+    code: np.ndarray, reward: np.ndarray, obs: np.ndarray, size: int, ends: tuple[int, int, int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A step's (observations (N, size), rewards, terminated, truncated), fresh arrays, from the
+    shared ``code`` (N,), ``reward`` (N,) and ``obs`` (N, >= size); ``ends``: the codes of a
+    running sub-environment and of the two truncations (the path done, the time limit)."""
+    running, finished, time_limit = ends
+    count = code.shape[0]
+    observations, rewards = np.empty((count, size)), reward.copy()
+    terminated, truncated = np.empty(count, dtype=np.bool_), np.empty(count, dtype=np.bool_)
+    for i in range(count):
+        for j in range(size):
+            observations[i, j] = obs[i, j]
+        ended = code[i] == finished or code[i] == time_limit
+        truncated[i], terminated[i] = ended, code[i] != running and not ended
+    return observations, rewards, terminated, truncated

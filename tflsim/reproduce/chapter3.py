@@ -1,0 +1,216 @@
+"""Chapter 3 reproduced: Example 3.1.1 (Fig. 3.3) and the constructions of Examples 3.5.1 and 3.5.2.
+
+Everything is derived here with sympy from the examples' vector fields
+(:mod:`controllers.systems`); nothing is copied from the printed formulas.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+from matplotlib.figure import Figure
+from scipy.integrate import solve_ivp
+
+from controllers.analysis import System, analyze
+from controllers.lie import bracket, lie_derivative
+from controllers.systems import example_3_1_1, example_3_5_1, example_3_5_2
+from tflsim.reproduce.claims import Claim, Reproduction, check
+
+K1, K2 = 6.0, 7.0  # Fig. 3.3
+
+
+def _closed_loop(system: System, u: sp.Expr):
+    rhs = sp.lambdify([list(system.x)], list(system.f + system.g * u), "numpy")
+    return lambda t, x: np.asarray(rhs(x), dtype=float).ravel()
+
+
+def example_3_1_1_phase_curves(*, reduced: bool = False) -> Reproduction:
+    """Fig. 3.3: the transverse state (alpha, L_f alpha) of Example 3.1.1 under TFL, k1 = 6, k2 = 7."""
+    system = example_3_1_1()
+    x, f, g = system.x, system.f, system.g
+    alpha = system.constraints[0]
+    lf = sp.expand(lie_derivative(alpha, f, x))
+    lg, lglf = sp.simplify(lie_derivative(alpha, g, x)), sp.simplify(lie_derivative(lf, g, x))
+    lf2 = sp.expand(lie_derivative(lf, f, x))
+    on_path = sp.simplify(lf.subs(x[1], (x[0] + 1) ** 2))  # L_f alpha restricted to alpha = 0
+    gamma_star = sp.solve(on_path, x[2])
+    u_tfl = (-lf2 - K1 * alpha - K2 * lf) / lglf
+    u_printed = -K1 * alpha - K2 * x[2]  # the thesis's (3.6) control with its Gamma* x3 = 2
+    starts = [(-1.0, 2.0, 0.0), (0.5, -1.0, 9.0), (1.0, 6.0, 3.0), (-2.0, 3.0, 8.0), (0.0, -2.0, 5.0)]
+    horizon = 3.0 if reduced else 5.0
+    times = np.linspace(0.0, horizon, 301)
+    xi_fn = sp.lambdify([list(x)], [alpha, lf], "numpy")
+    curves, finals = [], []
+    for start in starts:
+        sol = solve_ivp(_closed_loop(system, u_tfl), (0.0, horizon), start, t_eval=times, rtol=1e-10, atol=1e-12)
+        xi = np.array(xi_fn(sol.y)).reshape(2, -1)
+        curves.append(xi)
+        finals.append(float(np.hypot(*xi[:, -1]) / max(np.hypot(*xi[:, 0]), 1e-12)))
+    printed = solve_ivp(_closed_loop(system, u_printed), (0.0, 20.0), starts[0], rtol=1e-10, atol=1e-12)
+    printed_alpha = float(xi_fn(printed.y[:, -1])[0])
+    decay = max(finals)
+    expected = float(np.exp(-1.0 * horizon) * 10)  # slowest root of s^2 + 7 s + 6 is -1
+
+    def draw(figure: Figure) -> None:
+        phase, series = figure.subplots(1, 2)
+        for xi, start in zip(curves, starts):
+            phase.plot(xi[0], xi[1], lw=1.2, label=f"x(0) = {start}")
+            series.plot(times, xi[0], lw=1.2)
+        phase.plot(0, 0, "k+", ms=12)
+        phase.set(xlabel="xi_1 = alpha", ylabel="xi_2 = L_f alpha", title="Example 3.1.1, k1 = 6, k2 = 7")
+        phase.legend(fontsize=7)
+        series.set(xlabel="t", ylabel="alpha", title="the path constraint alpha = x2 - (x1 + 1)^2 -> 0")
+        for axes in (phase, series):
+            axes.grid(alpha=0.3)
+
+    lf_h = [sp.simplify(lie_derivative(hi, f, x).subs(x[2], gamma_star[0])) for hi in (x[0], x[1])]
+    claims = [
+        Claim(
+            "C3.0",
+            "Example 3.1.1",
+            "L_f^2 alpha = 0 and L_g L_f alpha = 1",
+            f"L_f^2 alpha = {sp.simplify(lf2)}, L_g L_f alpha = {lglf}",
+            check(sp.simplify(lf2) == 0 and lglf == 1),
+            "sympy Lie derivatives",
+        ),
+        Claim(
+            "C3.0b",
+            "Example 3.1.1, Assumption 3",
+            "L_f h = (3, 6 x1) on Gamma*",
+            f"L_f h = ({lf_h[0]}, {lf_h[1]}) on Gamma* (x3 = {gamma_star[0]}); still bounded away from 0 by its "
+            "first component 3",
+            check(sp.simplify(lf_h[1] - 6 * x[0]) == 0),
+            "sympy Lie derivatives on Gamma*",
+        ),
+        Claim(
+            "C3.1",
+            "Example 3.1.1, eq. (3.6)",
+            "relative degree of alpha = x2 - (x1 + 1)^2 is 2",
+            f"L_g alpha = {lg}, L_g L_f alpha = {lglf}",
+            check(lg == 0 and lglf != 0),
+            "sympy Lie derivatives",
+        ),
+        Claim(
+            "C3.2",
+            "Example 3.1.1",
+            "Gamma* = {x in Gamma : x3 - 2 = 0}",
+            f"L_f alpha on Gamma = {on_path}, so Gamma* = {{x3 = {gamma_star[0]}}}",
+            check(gamma_star == [2]),
+            "zero-dynamics algorithm: L_f alpha restricted to alpha = 0",
+        ),
+        Claim(
+            "C3.3",
+            "Example 3.1.1",
+            "u = -k1 alpha - k2 x3 stabilises Gamma*",
+            f"with that u the closed loop settles at alpha = {printed_alpha:.4f} (= -6 k2 / k1 = -7): off the path;"
+            " u = (-L_f^2 alpha - k1 alpha - k2 L_f alpha) / L_g L_f alpha does stabilise it",
+            check(abs(printed_alpha) < 1e-3),
+            "closed loop integrated 20 s (scipy, rtol 1e-10)",
+        ),
+        Claim(
+            "C3.4",
+            "Fig. 3.3",
+            "phase curves of (xi_1, xi_2) converge to the origin (k1 = 6, k2 = 7)",
+            f"from 5 starts, |xi(T)| / |xi(0)| <= {decay:.2e} after T = {horizon:g} s (roots -1, -6)",
+            check(decay < expected),
+            "closed loop integrated (scipy, rtol 1e-10)",
+        ),
+    ]
+    return Reproduction(
+        "example-3.1.1",
+        "Fig. 3.3 (Example 3.1.1)",
+        claims,
+        {"gamma_star_x3": float(gamma_star[0]), "printed_law_alpha": printed_alpha, "decay": decay},
+        draw,
+    )
+
+
+def _flow_invariant(system: System, coordinate: int, clock: int) -> sp.Expr:
+    """x_coordinate carried along the flow of g back to the slice x_clock = 0 (g_clock = 1 there):
+    a function constant along g's flow (L_g alpha = 0) that equals x_coordinate on the slice."""
+    x, g = system.x, system.g
+    t = sp.Symbol("t", real=True)
+    z = [sp.Function(f"z{i}")(t) for i in range(system.n)]
+    field = [gi.subs(dict(zip(x, z)), simultaneous=True) for gi in g]
+    solution = sp.dsolve(
+        [sp.Eq(zi.diff(t), fi) for zi, fi in zip(z, field)], z, ics={zi.subs(t, 0): xi for zi, xi in zip(z, x)}
+    )
+    flow = {s.lhs: s.rhs for s in solution}
+    return sp.simplify(flow[z[coordinate]].subs(t, -x[clock]))
+
+
+def examples_3_5(*, reduced: bool = False) -> Reproduction:
+    """Examples 3.5.1 and 3.5.2: no uniform relative degree of the path constraint, yet solvable by
+    Theorem 3.1.4; the alpha built from the flow of g has the claimed relative degree."""
+    rows, numbers = [], {}
+    points = 5 if reduced else 10
+    for tag, system, coordinate, degree in (("3.5.1", example_3_5_1(), 0, 2), ("3.5.2", example_3_5_2(), 3, 3)):
+        report = analyze(system, step=0.1, points=points, per_cube=20)
+        x, f, g = system.x, system.f, system.g
+        adfg = sp.simplify(bracket(f, g, x))
+        ad2 = sp.simplify(bracket(f, adfg, x))
+        g_adfg = sp.simplify(bracket(g, adfg, x))
+        rows.append(
+            Claim(
+                f"C{tag}0",
+                f"Example {tag}",
+                "Gamma* = {x1 = x3 = 0}"
+                + (" with x4 = 0" if system.n == 4 else "")
+                + ", n* = 1; ad_f g = (x3 - 1) d/dx1"
+                + (", ad_f^2 g = (1 - x3) d/dx4, [g, ad_f g] = (2 - x3) d/dx1" if system.n == 4 else ""),
+                f"Gamma* rows {report.zero_dynamics_rows}, n* = {report.n_star}; ad_f g = {list(adfg)}"
+                + (f", ad_f^2 g = {list(ad2)}, [g, ad_f g] = {list(g_adfg)}" if system.n == 4 else ""),
+                check(
+                    report.n_star == 1
+                    and sp.simplify(adfg[0] - (x[2] - 1)) == 0
+                    and (
+                        system.n == 3
+                        or (sp.simplify(ad2[3] - (1 - x[2])) == 0 and sp.simplify(g_adfg[0] - (2 - x[2])) == 0)
+                    )
+                ),
+                "controllers.analysis.zero_dynamics, controllers.lie.bracket",
+            )
+        )
+        alpha = _flow_invariant(system, coordinate, 2)
+        lie, coefficients = alpha, []
+        for _ in range(degree):
+            coefficients.append(sp.simplify(lie_derivative(lie, g, x)))
+            lie = lie_derivative(lie, f, x)
+        found = next((k + 1 for k, c in enumerate(coefficients) if c != 0), None)
+        numbers[f"relative_degree_{tag}"] = float(found or 0)
+        rows.append(
+            Claim(
+                f"C{tag}a",
+                f"Example {tag}",
+                "solvable by Theorem 3.1.4 (transverse controllability, D involutive), not by Corollary 3.1.2",
+                f"n* = {report.n_star}, uniform relative degree: "
+                f"{report.relative_degree_uniform}; verdict: {report.verdict}",
+                check(report.verdict.startswith("solvable: Theorem 3.1.4")),
+                "controllers.analysis.analyze",
+            )
+        )
+        rows.append(
+            Claim(
+                f"C{tag}b",
+                f"Example {tag}",
+                f"the alpha constructed from the flows has relative degree {degree}",
+                f"alpha = {alpha} (x{coordinate + 1} along g's flow to x3 = 0); L_g L_f^k alpha = {coefficients}",
+                check(found == degree),
+                "sympy dsolve of z' = g(z), Lie derivatives",
+            )
+        )
+
+    def draw(figure: Figure) -> None:
+        axes = figure.subplots()
+        axes.axis("off")
+        axes.text(
+            0.02,
+            0.95,
+            "\n".join(f"{c.id}: {c.tflsim}" for c in rows),
+            va="top",
+            family="monospace",
+            fontsize=7,
+            wrap=True,
+        )
+
+    return Reproduction("examples-3.5", "Examples 3.5.1 and 3.5.2", rows, numbers, draw)

@@ -1,0 +1,134 @@
+"""One run streamed to its metrics and, if asked, to a recording, with the properties that
+describe it: what ``tflsim run`` does between parsing and printing."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from controllers import Controller
+from models import Vehicle
+from paths import Path
+from tflsim import __version__
+from tflsim.runs.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.sim.metrics import MetricsAccumulator
+from tflsim.sim.result import Result
+
+__all__ = ["RecordedRun", "run_and_record", "run_properties"]
+
+
+def run_properties(
+    vehicle: Vehicle,
+    path: Path,
+    controller: Controller,
+    *,
+    controller_name: str,
+    initial: InitialCondition,
+    options: SimulationOptions,
+    tolerance: float | None = None,
+) -> dict[str, object]:
+    """What describes a run in its recording (and what its summary repeats): the vehicle, path
+    and controller by name, the parameters, gains and options, the start and the version."""
+    state = f", state {','.join(f'{v:g}' for v in initial.state)}" if initial.state else ""
+    return {
+        "vehicle": vehicle.name,
+        "path": path.name,
+        "controller": controller_name,
+        "params": dict(vehicle.params),
+        "gains": list(getattr(controller, "gains", ())) or "n/a",
+        "input": f"{vehicle.spec.input.name} [{vehicle.spec.input.unit}]",
+        "backend": options.backend,
+        "control_period_s": options.control_period,
+        # What tflsim play recomputes the metrics with ("default": 1 % of the tube radius).
+        "convergence_tolerance_m": "default" if tolerance is None else tolerance,
+        "initial": f"s {initial.s} m, offset {initial.offset} m, heading offset {initial.heading_offset} rad" + state,
+        "seed": "none (a run is deterministic)",
+        "tflsim": __version__,
+    }
+
+
+@dataclass(frozen=True)
+class RecordedRun:
+    """A finished run: its result (without rows), metrics, recording (None: not recorded) and properties."""
+
+    result: Result
+    metrics: dict[str, float]
+    rrd: str | None
+    properties: dict[str, object]
+
+    @property
+    def summary(self) -> dict[str, object]:
+        """The run in one JSON-ready dict: who ran where, how it ended, its metrics and recording."""
+        named = {key: self.properties[key] for key in ("vehicle", "path", "controller", "params", "backend")}
+        return {
+            **named,
+            "status": self.result.status,
+            "reason": self.result.reason,
+            "metrics": self.metrics,
+            "rrd": self.rrd,
+        }
+
+
+def run_and_record(
+    vehicle: Vehicle,
+    path: Path,
+    controller: Controller,
+    *,
+    controller_name: str,
+    initial: InitialCondition,
+    options: SimulationOptions,
+    tolerance: float | None = None,
+    out: str | os.PathLike[str] | None = None,
+    on_progress: Callable[[float], None] | None = None,
+) -> RecordedRun:
+    """:func:`tflsim.runs.simulation.simulate` with its rows streamed to the metrics and, given
+    ``out``, to a Rerun recording there, as they are made (memory stays flat).
+
+    Args:
+      controller_name: the controller's registry name (the properties name it).
+      tolerance: the cross-track error counted as converged, m (None: the path's default).
+      out: the ``.rrd`` to write (None or "": no recording); it is whole or absent, whatever
+        stops the run.
+      on_progress: called with the fraction of the run done.
+    """
+    properties = run_properties(
+        vehicle,
+        path,
+        controller,
+        controller_name=controller_name,
+        initial=initial,
+        options=options,
+        tolerance=tolerance,
+    )
+    accumulator = MetricsAccumulator(tolerance=tolerance)
+    writer = None
+
+    def take(chunk: Result) -> None:
+        accumulator.add(chunk)
+        if writer is not None:
+            writer.add(chunk)
+
+    rrd = None
+    try:
+        if out:
+            from tflsim.recording.rrd import RecordingWriter  # imports rerun: only when recording
+
+            writer = RecordingWriter(path, out, vehicle=vehicle, properties=properties)
+        result = simulate(
+            vehicle,
+            path,
+            controller,
+            initial=initial,
+            options=options,
+            on_progress=on_progress,
+            on_chunk=take,
+            keep_rows=False,
+        )
+        if writer is not None:
+            rrd = str(writer.close(result))
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+    return RecordedRun(result, accumulator.finish(result), rrd, properties)
