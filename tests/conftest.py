@@ -1,14 +1,47 @@
 """Test-wide settings."""
 
+import functools
 import os
+import subprocess
+import sys
 
-# Headless offscreen rendering (CI installs OSMesa); a developer's own choice wins.
-os.environ.setdefault("MUJOCO_GL", "osmesa")
-os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
-
+import pytest
 from hypothesis import settings
+
+# tflsim's own headless choice (OSMesa where its library is found, else EGL; a developer's
+# MUJOCO_GL wins), made before anything imports mujoco: the tests run what a user's import runs.
+import tflsim  # noqa: F401
 
 # CI runs the same examples every time (a failure there is reproducible); local runs explore.
 settings.register_profile("ci", derandomize=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
+
+_RENDER_PROBE = (
+    "import tflsim, mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); mujoco.Renderer(m, 8, 8).render()"
+)
+
+
+@functools.cache
+def offscreen_gl_failure() -> str:
+    """Why MuJoCo cannot render offscreen here with this process's MUJOCO_GL ("" where it can). Probed
+    in a child process: a backend that fails to load can leave this one unable to try another."""
+    probe = subprocess.run([sys.executable, "-c", _RENDER_PROBE], capture_output=True, text=True, timeout=300)
+    if probe.returncode == 0:
+        return ""
+    lines = [line for line in probe.stderr.strip().splitlines() if line.strip()]
+    return lines[-1] if lines else f"exit code {probe.returncode}"
+
+
+@pytest.fixture
+def offscreen_gl() -> None:
+    """Skip (fail under CI) a rendering test where no headless OpenGL works, in one line."""
+    why = offscreen_gl_failure()
+    if why:
+        message = (
+            f"RENDERING TEST NOT RUN: MUJOCO_GL={os.environ.get('MUJOCO_GL')} cannot render here ({why}); "
+            "install EGL (Debian: libegl1) or OSMesa (libosmesa6)"
+        )
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)

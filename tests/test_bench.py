@@ -8,7 +8,8 @@ import pytest
 from controllers import register_controller
 from controllers.base import Controller
 from controllers.registry import CONTROLLERS
-from tflsim.bench import Case, comparison, default_matrix, format_table, run_case, run_matrix
+from tflsim.bench.matrix import Case, default_matrix, run_case, run_matrix
+from tflsim.bench.table import comparison, format_table
 from tflsim.cli import main
 
 
@@ -162,3 +163,92 @@ def test_the_ray_executor_gives_the_local_numbers():
         for name, value in a["metrics"].items():
             if name != "steps_per_s":  # wall clock
                 assert b["metrics"][name] == pytest.approx(value, rel=0, abs=0, nan_ok=True), name
+
+
+def strict_loads(text):
+    def refuse(constant):
+        raise ValueError(f"not JSON: {constant}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def bench_argv(out, *more, seeds="0,1", controllers="tfl"):
+    argv = ["bench", "--vehicles", "unicycle", "--paths", "circle:radius=2", "--controllers", controllers]
+    argv += ["--scenarios", "none", "--seeds", seeds, "--duration", "1", "--backend", "ode", "--workers", "1"]
+    return [*argv, "--out", str(out), *more]
+
+
+def test_results_json_is_strict_with_null_for_what_does_not_apply(tmp_path, capsys):
+    assert main(bench_argv(tmp_path, seeds="0")) == 0
+    data = strict_loads((tmp_path / "results.json").read_text())
+    assert data["rows"][0]["metrics"]["lap_time_s"] is None  # 1 s on a 2 m circle: no lap
+    assert data["comparison"][0]["t_converge_s"] is None  # no run started off the path
+
+
+def test_an_existing_results_folder_is_refused_unless_resumed_or_overwritten(tmp_path, capsys):
+    assert main(bench_argv(tmp_path)) == 0
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert main(bench_argv(tmp_path)) == 2
+    err = capsys.readouterr().err
+    assert "--resume" in err and "--overwrite" in err and "results.json" in err, err
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before  # earlier results intact
+
+
+def test_resume_runs_only_the_missing_cases_and_keeps_the_earlier_rows(tmp_path, capsys):
+    assert main(bench_argv(tmp_path)) == 0
+    first = strict_loads((tmp_path / "results.json").read_text())["rows"]
+    capsys.readouterr()
+    assert main(bench_argv(tmp_path, "--resume", seeds="0,1,2")) == 0
+    assert "1 runs on 1 worker(s); 2 already in" in capsys.readouterr().err
+    rows = strict_loads((tmp_path / "results.json").read_text())["rows"]
+    assert [r["seed"] for r in rows] == [0, 1, 2] and rows[:2] == first  # the same rows, not rerun
+    with open(tmp_path / "results.csv", newline="") as handle:
+        assert len(list(csv.DictReader(handle))) == 3
+
+
+def test_overwrite_starts_afresh(tmp_path, capsys):
+    assert main(bench_argv(tmp_path, seeds="0,1,2")) == 0
+    assert main(bench_argv(tmp_path, "--overwrite", seeds="1")) == 0
+    rows = strict_loads((tmp_path / "results.json").read_text())["rows"]
+    assert [r["seed"] for r in rows] == [1]
+
+
+class Interrupting(Controller):
+    """A law whose run is interrupted (Ctrl-C in the middle of the matrix)."""
+
+    name = "interrupting"
+
+    def _law(self, x, t):
+        raise KeyboardInterrupt
+
+
+def test_an_interrupted_resume_keeps_the_earlier_and_the_finished_rows(tmp_path, capsys):
+    assert main(bench_argv(tmp_path)) == 0
+    first = strict_loads((tmp_path / "results.json").read_text())["rows"]
+    register_controller(Interrupting)
+    try:
+        # tfl seed 2 runs and finishes, then the first run of "interrupting" is interrupted.
+        code = main(bench_argv(tmp_path, "--resume", seeds="0,1,2", controllers="tfl,interrupting"))
+    finally:
+        CONTROLLERS.pop("interrupting")
+    assert code == 130 and "finished rows are kept" in capsys.readouterr().err
+    data = strict_loads((tmp_path / "results.json").read_text())
+    assert data["interrupted"] and data["rows"][:2] == first
+    assert [(r["controller"], r["seed"]) for r in data["rows"]] == [("tfl", 0), ("tfl", 1), ("tfl", 2)]
+    journal = [strict_loads(line) for line in (tmp_path / "results.jsonl").read_text().splitlines()]
+    assert journal == data["rows"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results.csv", "results.json", "results.jsonl"]
+
+
+def test_a_row_names_its_case_and_the_case_key_ignores_where_it_is_recorded():
+    row = run_case(small())
+    assert row["case"] == small().key == small(record="elsewhere.rrd").key != small(seed=1).key
+
+
+def test_the_comparison_of_rows_read_back_from_results_json_is_the_same():
+    from tflsim.atomic import dumps_strict, json_ready
+
+    rows = [run_case(small(seed=1)), run_case(small(seed=2))]
+    rows[0]["metrics"]["t_converge_s"] = float("nan")  # never converged: null in results.json
+    read_back = strict_loads(dumps_strict(rows))
+    assert json_ready(comparison(read_back)) == json_ready(comparison(rows))

@@ -28,7 +28,7 @@ def test_default_job_is_the_car_on_indy_with_tfl(capsys):
 
 
 def test_run_writes_a_recording_that_reads_back(capsys, tmp_path):
-    from tflsim.recording import read_recording
+    from tflsim.recording.rrd import read_recording
 
     out = tmp_path / "run.rrd"
     code, stdout, _ = run(
@@ -52,9 +52,9 @@ def test_run_writes_a_recording_that_reads_back(capsys, tmp_path):
     assert recorded.properties["vehicle"] == "unicycle" and recorded.properties["controller"] == "tfl"
 
 
-def test_unwritable_recording_path_exits_1(capsys, tmp_path):
+def test_unwritable_recording_path_exits_2(capsys, tmp_path):
     code, _, err = run(capsys, "run", "--backend", "ode", "--duration", "0.2", "--out", str(tmp_path / "no" / "x.rrd"))
-    assert code == 1 and "failed" in err
+    assert code == 2 and "--out" in err
     assert not (tmp_path / "no").exists()
 
 
@@ -91,7 +91,7 @@ def test_list_vehicles(capsys):
     assert code == 0
     rows = json.loads(out)
     assert [r["name"] for r in rows] == ["unicycle", "car", "hovercraft", "trailer"]
-    assert rows[1]["parameters"]["l"]["range"] == "(0, inf)"
+    assert rows[1]["parameters"]["l"]["range"] == "[0.001, 1e+06]"
 
 
 def test_list_controllers(capsys):
@@ -141,10 +141,10 @@ def test_unknown_controller_exits_2(capsys):
 
 
 @pytest.mark.parametrize("where", ["missing/car.xml", "a_file/car.xml"])
-def test_unwritable_output_fails_cleanly(capsys, tmp_path, where):
+def test_unwritable_output_is_refused_cleanly(capsys, tmp_path, where):
     (tmp_path / "a_file").write_text("not a directory")
     code, _, err = run(capsys, "model", "car", "--out", str(tmp_path / where))
-    assert code == 1 and "failed" in err and err.count("\n") == 1
+    assert code == 2 and "--out" in err and err.count("\n") == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
 
 
@@ -193,7 +193,7 @@ def test_analyze_bad_input(capsys, argv, message):
 @pytest.mark.parametrize(
     ("argv", "code_expected", "message"),
     [
-        (["unicycle", "circle:radius=1", "--offset", "-1.5"], 1, "outside its tube"),
+        (["unicycle", "circle:radius=1", "--offset", "-1.5"], 2, "outside its tube"),
         (["unicycle", "circle:radius=1", "--state", "0.5,0,0", "--controller", "tfl"], 1, "singular"),
         (["bicycle"], 2, "unknown vehicle"),
         (["car", "indyy"], 2, "did you mean 'indy'"),
@@ -206,7 +206,7 @@ def test_runs_that_fail_leave_no_recording(capsys, tmp_path, argv, code_expected
     argv = ["run", *argv, "--backend", "ode", "--duration", "2", "--out", str(out)]
     code, stdout, err = run(capsys, *argv)
     assert code == code_expected and message in stdout + err, (stdout, err)
-    if code_expected == 2 or "tube" in message:
+    if code_expected == 2:
         assert list(tmp_path.iterdir()) == []  # refused before running: nothing written
     else:  # a run that ended failed is recorded whole, under the final name only
         assert [p.name for p in tmp_path.iterdir()] == ["run.rrd"]
@@ -242,3 +242,169 @@ def test_ctrl_c_during_a_run_exits_130_and_leaves_no_recording(tmp_path):
     _, err = child.communicate(timeout=60)
     assert child.returncode == 130 and "interrupted" in err
     assert list(tmp_path.iterdir()) == []  # neither the recording nor its temporary file
+
+
+def strict_loads(text):
+    """JSON as a strict parser reads it (Node's JSON.parse, jq): NaN and Infinity are errors."""
+
+    def refuse(constant):
+        raise ValueError(f"not JSON: {constant}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+@pytest.fixture(scope="module")
+def short_recording(tmp_path_factory):
+    """A recording of a 0.5 s unicycle run: no lap finished, so lap_time_s is not applicable."""
+    out = tmp_path_factory.mktemp("strict") / "run.rrd"
+    assert main(["run", "unicycle", "circle", "--backend", "ode", "--duration", "0.5", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "unicycle", "circle", "--backend", "ode", "--duration", "0.5", "--out", "", "--json"],
+        ["play", "{rrd}", "--json"],
+        ["list", "--json"],
+        ["list", "paths", "--json"],
+        ["list", "controllers", "--json"],
+        ["analyze", "trailer", "--json"],
+    ],
+    ids=["run", "play", "list", "list-paths", "list-controllers", "analyze"],
+)
+def test_every_json_printed_is_strict_with_null_for_not_applicable(capsys, short_recording, argv):
+    argv = [a.replace("{rrd}", str(short_recording)) for a in argv]
+    code, out, _ = run(capsys, *argv)
+    assert code == 0
+    printed = strict_loads(out)
+    if argv[0] in ("run", "play"):
+        assert printed["metrics"]["lap_time_s"] is None  # no lap finished: not applicable
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [
+        (["--offset", "nan"], "--offset"),
+        (["--start", "inf"], "--start"),
+        (["--heading-offset=-inf"], "--heading-offset"),
+        (["--gains", "nan,1"], "--gains"),
+        (["--state", "0,0,nan"], "--state"),
+    ],
+)
+def test_non_finite_numbers_are_refused_at_parse_time_naming_the_option(capsys, argv, option):
+    code, _, err = run(capsys, "run", "unicycle", "circle", "--backend", "ode", "--duration", "0.2", "--out", "", *argv)
+    assert code == 2 and option in err and "finite" in err, err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["unicycle", "circle", "--state", "1,2"], "initial state needs 3 numbers"),
+        (["unicycle", "circle:radius=-1"], "radius must be a positive"),
+        (["unicycle", "circle", "--offset", "1e6"], "outside its tube"),
+        (["car", "indy", "--param", "l=1e-9"], "'l'"),
+    ],
+)
+def test_bad_values_exit_2_like_every_usage_error(capsys, argv, message):
+    code, _, err = run(capsys, "run", *argv, "--duration", "0.2", "--out", "")
+    assert code == 2 and message in err and err.count("\n") == 1, err
+
+
+def test_a_wheelbase_that_makes_a_degenerate_model_is_refused_with_its_range(capsys):
+    code, _, err = run(capsys, "run", "car", "indy", "--param", "l=1e-9", "--duration", "0.2", "--out", "")
+    assert code == 2 and "'l'" in err and "[0.001, 1e+06] m" in err and "mjMINVAL" not in err, err
+
+
+def test_an_output_naming_a_directory_is_refused_before_the_run(capsys, tmp_path):
+    code, out, err = run(capsys, "run", "car", "indy", "--duration", "3600", "--out", str(tmp_path))
+    assert code == 2 and "--out" in err and "is a directory" in err and ".tmp" not in err, err
+    assert out == "" and list(tmp_path.iterdir()) == []  # refused, not simulated for an hour
+
+
+@pytest.mark.parametrize("target", ["/proc/x.rrd", "{tmp}/missing/x.rrd", "{tmp}/a_file/x.rrd"])
+def test_an_unwritable_output_is_refused_naming_the_option(capsys, tmp_path, target):
+    (tmp_path / "a_file").write_text("not a directory")
+    target = target.replace("{tmp}", str(tmp_path))
+    code, out, err = run(capsys, "run", "unicycle", "circle", "--backend", "ode", "--duration", "0.2", "--out", target)
+    assert code == 2 and f"--out {target}" in err and "Errno" not in err and err.count("\n") == 1, err
+    assert out == "" and sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
+
+
+def test_help_documents_the_exit_codes(capsys):
+    import re
+
+    assert main(["--help"]) == 0
+
+    text = " ".join(capsys.readouterr().out.split())
+    assert re.search(r"exit codes: 0 success .* 1 failed: .* 2 usage error.* 130 interrupted", text), text
+
+
+def test_a_diverging_run_writes_no_mujoco_log_and_keeps_stdout_json(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    # v = 1e9 m/s: MuJoCo warns of a huge acceleration at the first step.
+    argv = ["run", "car", "indy", "--param", "v=1e9", "--duration", "0.1", "--out", "", "--json"]
+    code = "import sys; from tflsim.cli import main; sys.exit(main(sys.argv[1:]))"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}  # this checkout's tflsim
+    command = [sys.executable, "-c", code, *argv]
+    done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1, done.stderr
+    summary = strict_loads(done.stdout)  # MuJoCo's own warning printed on stdout would break it
+    assert summary["status"] == "failed" and "MuJoCo warning" in summary["reason"]
+    assert list(tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT in the working directory
+
+
+def test_run_reports_and_records_its_convergence_tolerance(tmp_path):
+    """--tolerance sets t_converge_s's tolerance; the JSON reports it and tflsim play recomputes with it;
+    without it, the default (1 % of the tube radius) is reported and recomputed alike."""
+    import json
+    import subprocess
+    import sys
+
+    from paths import get_path
+
+    def run(*extra: str) -> tuple[dict, dict]:
+        out = tmp_path / f"run{len(extra)}.rrd"
+        command = [sys.executable, "-m", "tflsim.cli", "run", "unicycle", "circle:radius=5", "--duration", "1"]
+        done = subprocess.run([*command, "--offset", "0.5", "--out", str(out), "--json", *extra],
+                              capture_output=True, text=True, timeout=300)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        played = subprocess.run([sys.executable, "-m", "tflsim.cli", "play", str(out), "--json"],
+                                capture_output=True, text=True, timeout=300)  # fmt: skip
+        assert played.returncode == 0, played.stderr
+        return json.loads(done.stdout)["metrics"], json.loads(played.stdout)["metrics"]
+
+    given, replayed = run("--tolerance", "0.2")
+    assert given["tolerance_m"] == replayed["tolerance_m"] == 0.2
+    assert given["t_converge_s"] == replayed["t_converge_s"]
+    default, replayed = run()
+    assert (
+        default["tolerance_m"]
+        == replayed["tolerance_m"]
+        == pytest.approx(0.01 * get_path("circle:radius=5").tube_radius)
+    )
+
+
+def test_specs_and_reports_describe_themselves_as_the_cli_prints_them(capsys):
+    """list and analyze print what the objects say of themselves (no rows built by hand in the CLI)."""
+    import json
+
+    from controllers import CONTROLLERS
+    from models import VEHICLES
+    from paths import NAMED
+    from tflsim.atomic import dumps_strict
+
+    for what, expected in (
+        ("vehicles", [spec.describe() for spec in VEHICLES.values()]),
+        ("paths", [path.describe(name) for name, path in NAMED.items()]),
+        ("controllers", [cls.describe() for cls in CONTROLLERS.values()]),
+    ):
+        assert main(["list", what, "--json"]) == 0
+        assert json.loads(capsys.readouterr().out) == json.loads(dumps_strict(expected)), what
+    car = VEHICLES["car"].describe()
+    assert car["input"] == "steer_rate [rad/s]" and car["parameters"]["l"]["unit"] == "m"
+    assert CONTROLLERS["tfl"].describe()["tfl"] is True and CONTROLLERS["lqr"].describe()["tfl"] is False

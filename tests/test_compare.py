@@ -6,8 +6,8 @@ import pytest
 from controllers import make_controller
 from models import PhysicsOptions, get_vehicle
 from paths import Circle
-from tflsim.compare import compare_backends
-from tflsim.simulation import InitialCondition, SimulationOptions
+from tflsim.runs.compare import compare_backends
+from tflsim.runs.simulation import InitialCondition, SimulationOptions
 
 
 def test_backend_differences_halve_with_the_slip():

@@ -1,4 +1,4 @@
-"""The compiled closed loop (tflsim.compiled_loop) against the Python loop it repeats, the fleet
+"""The compiled closed loop (tflsim.kernels.closed_loop) against the Python loop it repeats, the fleet
 against one-vehicle runs, and the compiled path geometry against the scalar Python one."""
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ from models.fleet import shards
 from paths import get_path
 from paths.compiled import distance_jet, newton, path_data, s_at
 from paths.projection import newton as python_newton
-from tflsim.fleet import simulate_fleet
-from tflsim.mujoco_c import timers_off
-from tflsim.result import Result
-from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.kernels.mujoco_c import timers_off
+from tflsim.runs.fleet import simulate_fleet
+from tflsim.runs.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.sim.result import Result
 
 
 def assert_same_run(a: Result, b: Result, *, atol: float = 1e-9) -> None:
@@ -288,7 +288,7 @@ def test_the_generated_loop_is_cached_for_the_next_process(tmp_path):
         "import numpy as np\n"
         "from models import PhysicsOptions, get_vehicle\n"
         "from paths import get_path\n"
-        "from tflsim.compiled_run import CompiledRun, site_plant\n"
+        "from tflsim.kernels.drivers import CompiledRun, site_plant\n"
         "v, p = get_vehicle('unicycle'), get_path('circle')\n"
         "x0 = v.state_on_path(p.position(np.array(0.0)), 0.5 * np.pi, 0.01)\n"
         "CompiledRun(v, p, x0[None], site_plant(v, x0, PhysicsOptions()), gains=None,"

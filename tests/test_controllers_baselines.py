@@ -10,7 +10,7 @@ from controllers import make_controller
 from controllers.steering import YawRateActuation
 from models import get_vehicle
 from paths import Circle
-from tflsim.ideal import sampled_run
+from tflsim.sim.ideal import sampled_run
 
 
 def simulate(vehicle, controller, x0, *, dt, steps):

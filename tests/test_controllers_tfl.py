@@ -13,7 +13,7 @@ from controllers.lie import jet_symbols
 from controllers.synthesis import abstract_law
 from models import VEHICLES, get_vehicle
 from paths import Circle, get_path
-from tflsim.ideal import sampled_run
+from tflsim.sim.ideal import sampled_run
 
 
 @pytest.mark.parametrize("name", list(VEHICLES))

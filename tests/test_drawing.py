@@ -32,7 +32,7 @@ def test_trailer_wheels_sit_at_the_output_point(L):
 
 
 @pytest.mark.parametrize("name", list(VEHICLES))
-def test_every_vehicle_geom_is_visible_from_above(name):
+def test_every_vehicle_geom_is_visible_from_above(name, offscreen_gl):
     vehicle = get_vehicle(name)
     physics = VehiclePhysics.build(vehicle)
     model = physics.model
@@ -50,3 +50,23 @@ def test_every_vehicle_geom_is_visible_from_above(name):
     vehicle_geoms = {i for i in range(model.ngeom) if i != ground}
     missing = [model.geom(i).name for i in vehicle_geoms - seen]
     assert not missing, f"{name}: not visible from above: {missing}"
+
+
+def test_import_tflsim_picks_a_headless_backend_that_renders(offscreen_gl):
+    """Without a display or MUJOCO_GL, ``import tflsim`` points MuJoCo at OSMesa where its library is
+    found, else EGL, and that backend renders a frame (the conftest makes the same choice)."""
+    import ctypes.util
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY")}
+    env.pop("WAYLAND_DISPLAY", None)
+    code = (
+        "import os, tflsim, mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); "
+        "frame = mujoco.Renderer(m, 8, 8).render(); print(os.environ['MUJOCO_GL'], frame.shape)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    expected = "osmesa" if ctypes.util.find_library("OSMesa") else "egl"
+    assert done.stdout.split() == [expected, "(8,", "8,", "3)"]

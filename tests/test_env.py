@@ -1,5 +1,6 @@
 """The gymnasium environments: env checker, seeded determinism, the simulator's numbers through the env."""
 
+import re
 import subprocess
 import sys
 
@@ -11,17 +12,17 @@ from gymnasium.utils.env_checker import check_env
 import tflsim  # noqa: F401  (registers the ids)
 from controllers import make_controller
 from models import PhysicsOptions
-from tflsim import compiled_loop as loop
-from tflsim.metrics import metrics
-from tflsim.policy import ControllerPolicy
-from tflsim.recording import read_recording
-from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.envs.policy import ControllerPolicy
+from tflsim.kernels import closed_loop as loop
+from tflsim.recording.rrd import read_recording
+from tflsim.runs.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.sim.metrics import metrics
 
 IDS = ["tflsim/Unicycle-v0", "tflsim/Car-v0", "tflsim/Hovercraft-v0", "tflsim/Trailer-v0"]
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_env_checker_passes(env_id):
+def test_env_checker_passes(env_id, offscreen_gl):
     env = gym.make(env_id, render_mode="rgb_array")
     with pytest.warns(UserWarning):  # gymnasium's advice on unbounded observations and unnormalised actions
         check_env(env.unwrapped, skip_render_check=False)
@@ -278,3 +279,87 @@ def test_the_compiled_step_hands_a_failed_warm_start_to_the_cold_projection():
     assert float(batch.dist[0]) == pytest.approx(warm[2], abs=1e-9)
     # Progress: the cold foot's arc length against the last one (the wrong foot's step is undone).
     assert float(batch.progress[0]) == pytest.approx(warm[3] - 1.0, abs=1e-9)
+
+
+# Actions the (1,) action space does not contain: refused, as gymnasium's Box.contains refuses them.
+WRONG_SHAPES = {
+    "too long": np.array([0.1, 0.2, 0.3]),
+    "too long with a nan": np.array([0.1, np.nan]),
+    "empty": np.zeros(0),
+    "2-D": np.array([[0.1]]),
+    "scalar": 0.1,
+    "0-d array": np.array(0.1),
+    "list too long": [0.1, 0.2],
+}
+
+
+@pytest.mark.parametrize("action", WRONG_SHAPES.values(), ids=WRONG_SHAPES.keys())
+def test_an_action_of_another_shape_is_refused_naming_both_shapes(action):
+    env = gym.make("tflsim/Unicycle-v0", backend="ode")
+    env.reset(seed=0)
+    shape = np.shape(action)
+    expected = rf"action must have the action space's shape \(1,\), got shape {re.escape(str(shape))}"
+    with pytest.raises(ValueError, match=expected):
+        env.step(action)
+
+
+@pytest.mark.parametrize(
+    "action", [["0.1"], np.array(["0.1"]), np.array([0.1 + 1j]), [None], None, {"u": 0.1}], ids=repr
+)
+def test_an_action_that_is_not_real_numbers_is_refused(action):
+    env = gym.make("tflsim/Unicycle-v0", backend="ode")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must be real numbers of the action space's shape \(1,\), got"):
+        env.step(action)
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("kind", ["float64", "float32", "list"])
+def test_non_finite_actions_are_refused_naming_the_value(value, kind):
+    env = gym.make("tflsim/Unicycle-v0", backend="ode")
+    env.reset(seed=0)
+    action = [value] if kind == "list" else np.array([value], dtype=kind)
+    with pytest.raises(ValueError, match=rf"action\[0\] = {value} is not a finite number; nothing was stepped"):
+        env.step(action)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_refused_action_changes_nothing(compiled):
+    """The episode goes on from its last state, as if the refused action was never given."""
+    options = {"s": 0.0, "offset": 0.3, "heading_offset": 0.0}
+    plain, refused = (gym.make("tflsim/Car-v0", path="indy", compiled=compiled).unwrapped for _ in range(2))
+    plain.reset(seed=0, options=options)
+    refused.reset(seed=0, options=options)
+    for k in range(5):
+        a = plain.step(np.array([0.01 * k]))
+        for wrong in (np.array([0.3, 0.2, 0.1]), np.array([0.3, np.nan]), np.array([np.nan]), np.zeros(0)):
+            with pytest.raises(ValueError):
+                refused.step(wrong)
+        b = refused.step(np.array([0.01 * k]))
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4]
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_correct_actions_of_any_float_kind_give_the_numbers_of_a_float64_array(compiled):
+    """A list of Python floats, a float32 array (its values exactly), the space's own sample."""
+    env = gym.make("tflsim/Car-v0", path="indy", compiled=compiled).unwrapped
+    env.action_space.seed(3)
+    samples = [env.action_space.sample() * 0.1 for _ in range(4)]
+    forms = {
+        "float64": [np.array([0.01]), np.array([-0.02]), *samples],
+        "list": [[0.01], [-0.02], *(s.tolist() for s in samples)],
+        "float32 as float64": [np.array([np.float32(0.01)]), np.array([np.float32(-0.02)]), *samples],
+        "float32": [np.array([0.01], dtype=np.float32), np.array([-0.02], dtype=np.float32), *samples],
+    }
+    traces = {}
+    for name, actions in forms.items():
+        obs, _ = env.reset(seed=1)
+        trace = [np.r_[obs, 0.0, False, False]]
+        for action in actions:
+            obs, reward, terminated, truncated, _ = env.step(action)
+            trace.append(np.r_[obs, reward, terminated, truncated])
+        traces[name] = np.array(trace)
+    np.testing.assert_array_equal(traces["float64"], traces["list"])
+    np.testing.assert_array_equal(traces["float32 as float64"], traces["float32"])
+    assert not np.array_equal(traces["float64"], traces["float32"])  # float32's 0.01 is not float64's

@@ -18,7 +18,10 @@ location = pathlib.Path(models.__file__).resolve()
 assert "site" in location.parts, location
 for name in VEHICLES:
     VehiclePhysics.build(get_vehicle(name))
-import tflsim.cli, controllers, paths
+import tflsim.cli.command_line, controllers, paths
+# One module of every sub-package: the wheel ships them all.
+import tflsim.sim.rollout, tflsim.kernels.source, tflsim.runs.simulation, tflsim.recording.rrd
+import tflsim.envs.env, tflsim.bench.matrix, tflsim.reproduce.items
 for name in paths.NAMED:
     paths.get_path(name)  # the named paths' data files are in the wheel
 print("ok", location)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from models import VehiclePhysics, get_vehicle
-from tflsim.outline import _local_points, vehicle_outlines
+from tflsim.recording.outline import _local_points, vehicle_outlines
 
 
 def _world_points(physics: VehiclePhysics, x: np.ndarray) -> list[np.ndarray]:

@@ -1,4 +1,4 @@
-"""tflsim.packed: a compiled call whose arrays travel as one table of addresses gets the very arrays."""
+"""tflsim.kernels.packing: a compiled call whose arrays travel as one table of addresses gets the very arrays."""
 
 import importlib.util
 import inspect
@@ -6,12 +6,12 @@ import inspect
 import numpy as np
 import pytest
 
+from models import get_vehicle
 from paths import get_path
 from paths.compiled import eval2, path_data
-from tflsim.packed import pack, unpack_source
-
-ARGUMENTS = (("k", "int"), ("w", "float"), ("a", "f8_2"), ("ids", "i4_1"), ("mask", "b1_1"), ("path", "path"),
-             ("out", "f8_1"))  # fmt: skip
+from tflsim.kernels import closed_loop, env_step
+from tflsim.kernels.packing import arguments, check_arguments, pack, unpack_source
+from tflsim.kernels.source import loop_source
 
 
 def target(k, w, a, ids, mask, path, out):
@@ -28,14 +28,18 @@ def target(k, w, a, ids, mask, path, out):
     return k + 1
 
 
+KINDS = {"k": "int", "w": "float", "a": "f8_2", "ids": "i4_1", "mask": "b1_1", "path": "path", "out": "f8_1"}
+ARGUMENTS = arguments(target, KINDS)
+
+
 def _compiled(folder):
     """``target`` and its packed wrapper, in a module file of their own (numba caches beside it)."""
     source = "\n".join(
         [
             "import numba\nimport numpy as np\nfrom paths.compiled import PathData, eval2",
-            "from tflsim.packed import as_pointer\n",
+            "from tflsim.kernels.packing import as_pointer\n",
             "@numba.njit\n" + inspect.getsource(target),
-            unpack_source("target_packed", "target", ARGUMENTS),
+            unpack_source("target_packed", target, ARGUMENTS),
         ]
     )
     file = folder / "packed_probe.py"
@@ -76,3 +80,56 @@ def test_pack_names_an_argument_of_the_wrong_kind(name, bad):
     values[name] = bad
     with pytest.raises(TypeError, match=f"packed argument '{name}' must be a C-contiguous"):
         pack(ARGUMENTS, values)
+
+
+def _swapped(table, a, b):
+    """``table`` with the names of its entries ``a`` and ``b`` exchanged (their kinds stay in place)."""
+    names = [name for name, _ in table]
+    i, j = names.index(a), names.index(b)
+    names[i], names[j] = names[j], names[i]
+    return tuple((name, kind) for name, (_, kind) in zip(names, table))
+
+
+def test_an_argument_table_is_the_signatures_names_with_their_kinds():
+    assert tuple(KINDS.items()) == ARGUMENTS
+    assert [name for name, _ in ARGUMENTS] == list(inspect.signature(target).parameters)
+
+
+@pytest.mark.parametrize(
+    ("kinds", "message"),
+    [
+        # Two parameters of one kind swapped: the positional call would bind them to each other silently.
+        ({"k": "int", "w": "float", "a": "f8_2", "ids": "i4_1", "mask": "b1_1", "out": "f8_1", "path": "path"},
+         "at position 5 it has 'out' where the signature has 'path'"),
+        ({"k": "int", "w": "float", "a": "f8_2", "ids": "i4_1", "mask": "b1_1", "path": "path"},
+         "at position 6 it has nothing where the signature has 'out'"),
+        ({**KINDS, "extra": "int"}, "at position 7 it has 'extra' where the signature has nothing"),
+        ({**KINDS, "w": "f4_1"}, "parameter 'w' has unknown kind 'f4_1'"),
+    ],
+)  # fmt: skip
+def test_an_argument_table_that_disagrees_with_its_signature_is_refused(kinds, message):
+    with pytest.raises(ValueError, match=message):
+        arguments(target, kinds)
+    with pytest.raises(ValueError, match=message):
+        unpack_source("target_packed", target, tuple(kinds.items()))
+
+
+@pytest.mark.parametrize(
+    ("kernel", "table"),
+    [(closed_loop.run, closed_loop.RUN_ARGUMENTS), (env_step.env_step, env_step.ARGUMENTS)],
+    ids=["run", "env_step"],
+)
+def test_each_kernels_argument_table_agrees_with_its_signature(kernel, table):
+    check_arguments(kernel, table)
+    assert [name for name, _ in table] == list(inspect.signature(kernel).parameters)
+    # The check sees two arrays of one kind swapped, which pack and the wrapper would bind silently.
+    with pytest.raises(ValueError, match="disagrees with its signature"):
+        check_arguments(kernel, _swapped(table, "qpos", "qvel"))
+
+
+@pytest.mark.parametrize("table", ["RUN_ARGUMENTS", "ARGUMENTS"])
+def test_code_generation_refuses_a_kernel_table_that_disagrees_with_its_signature(table, monkeypatch):
+    module = closed_loop if table == "RUN_ARGUMENTS" else env_step
+    monkeypatch.setattr(module, table, _swapped(getattr(module, table), "u_path", "dist"))
+    with pytest.raises(ValueError, match=r"at position \d+ it has 'dist' where the signature has 'u_path'"):
+        loop_source(get_vehicle("unicycle").spec)

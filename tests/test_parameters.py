@@ -14,13 +14,18 @@ from models import ParameterError, UnknownVehicleError, get_vehicle, vehicle_spe
     [
         ("unicycle", {"v": 0.0}, r"'v'.*excluding 0"),
         ("car", {"v": 0}, r"'v'.*excluding 0"),
-        ("car", {"l": 0.0}, r"'l'.*\(0, inf\)"),
+        ("car", {"l": 0.0}, r"'l'.*\[0.001, 1e\+06\]"),
+        ("car", {"l": 1e-9}, r"'l' = 1e-09 is out of range: wheelbase must be in \[0.001, 1e\+06\] m"),
+        ("car", {"l": 1e9}, r"'l'.*\[0.001, 1e\+06\] m"),
         ("car", {"l": -2.0}, r"'l'.*wheelbase"),
         ("car", {"max_steer": math.pi / 2}, r"'max_steer'.*\(0, 1.5708\)"),
-        ("trailer", {"L": 0.0}, r"'L'.*\(0, inf\)"),
+        ("trailer", {"L": 0.0}, r"'L'.*\[0.001, inf\)"),
+        ("trailer", {"L": 1e-9}, r"'L'.*\[0.001, inf\) m"),
         ("trailer", {"L": -1.0}, r"'L'"),
-        ("hovercraft", {"m11": -1.0}, r"'m11'.*\(0, inf\) kg"),
+        ("hovercraft", {"m11": -1.0}, r"'m11'.*\[1e-09, inf\) kg"),
+        ("hovercraft", {"m11": 1e-16}, r"'m11'.*\[1e-09, inf\) kg"),  # MuJoCo's raw mass error before
         ("hovercraft", {"m33": 0.0}, r"'m33'"),
+        ("hovercraft", {"m33": 1e-16}, r"'m33'.*\[1e-09, inf\) kg m\^2"),
         ("hovercraft", {"d33": -0.1}, r"'d33'.*\[0, inf\)"),
         ("car", {"v": math.nan}, r"'v'"),
         ("car", {"v": math.inf}, r"'v'"),
@@ -58,6 +63,28 @@ def test_any_nonpositive_wheelbase_is_rejected(value):
         get_vehicle("car", l=value)
 
 
-@given(st.floats(min_value=1e-6, max_value=1e6))
-def test_any_positive_wheelbase_is_accepted(value):
+@given(st.floats(min_value=1e-3, max_value=1e6))
+def test_any_wheelbase_in_its_range_is_accepted(value):
     assert get_vehicle("car", l=value).params["l"] == value
+
+
+@pytest.mark.parametrize(
+    ("vehicle", "name", "value"),
+    [
+        ("car", "l", 1e-3),
+        ("car", "l", 1e6),
+        ("trailer", "L", 1e-3),
+        ("trailer", "L", 1e9),
+        ("car", "l", 0.37),
+        ("hovercraft", "m11", 1e-9),
+        ("hovercraft", "m33", 1e-9),
+    ],
+)
+def test_a_length_in_its_range_builds_a_model_without_a_mujoco_warning(vehicle, name, value):
+    import warnings
+
+    from models.physics import VehiclePhysics
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the binding turns a MuJoCo warning at build into a UserWarning
+        VehiclePhysics.build(get_vehicle(vehicle, **{name: value}))

@@ -12,7 +12,7 @@ import pytest
 from matplotlib.image import imread
 
 from tflsim.cli import main
-from tflsim.viewer import WebViewer, port_free
+from tflsim.recording.viewer import WebViewer, port_free
 
 
 def run(capsys, *argv):
@@ -38,7 +38,10 @@ def test_summary_recomputes_the_metrics_of_the_run(recorded, capsys):
     played = json.loads(out)
     assert code == 0 and played["status"] == ran["status"] and played["vehicle"] == "car"
     for name, value in ran["metrics"].items():
-        assert played["metrics"][name] == pytest.approx(value, rel=1e-12, nan_ok=True), name
+        if value is None:  # not applicable (strict JSON's null) in both
+            assert played["metrics"][name] is None, name
+        else:
+            assert played["metrics"][name] == pytest.approx(value, rel=1e-12), name
     assert played["metrics"]["e_max_m"] == pytest.approx(1.0, abs=0.02)
     code, out, _ = run(capsys, "play", str(recorded), "--summary")
     assert code == 0 and "recomputed from the recording" in out and "e_rms_m" in out
@@ -61,20 +64,20 @@ def test_plot_draws_the_trajectory_and_the_error(recorded, tmp_path, capsys):
     ("content", "message"),
     [(None, "no such file"), (b"hello", "not a readable .rrd"), (b"", "not a readable .rrd")],
 )
-def test_bad_files_exit_1_with_a_reason(tmp_path, capsys, content, message):
+def test_bad_files_exit_2_with_a_reason(tmp_path, capsys, content, message):
     target = tmp_path / "x.rrd"
     if content is not None:
         target.write_bytes(content)
     code, _, err = run(capsys, "play", str(target), "--summary")
-    assert code == 1 and message in err and len(err.strip().splitlines()) == 1
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
 
 
-def test_a_truncated_recording_exits_1(recorded, tmp_path, capsys):
+def test_a_truncated_recording_exits_2(recorded, tmp_path, capsys):
     recorded, _ = recorded
     cut = tmp_path / "cut.rrd"
     cut.write_bytes(recorded.read_bytes()[: recorded.stat().st_size // 2])
     code, _, err = run(capsys, "play", str(cut), "--summary")
-    assert code == 1 and ("truncated" in err or "incomplete" in err or "not a readable" in err), err
+    assert code == 2 and ("truncated" in err or "incomplete" in err or "not a readable" in err), err
 
 
 def test_web_viewer_serves_on_loopback_and_stops(recorded, capsys):

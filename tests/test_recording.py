@@ -13,10 +13,10 @@ import rerun as rr
 from controllers import make_controller
 from models import get_vehicle
 from paths import Circle
-from tflsim import recording
-from tflsim.metrics import metrics
-from tflsim.recording import RecordingError, read_path_polyline, read_recording, write_recording
-from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.recording import reader, writer
+from tflsim.recording.rrd import RecordingError, read_path_polyline, read_recording, write_recording
+from tflsim.runs.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.sim.metrics import metrics
 
 CAR = get_vehicle("car", v=20.0)
 CIRCLE = Circle(100.0)
@@ -82,11 +82,11 @@ def test_recording_holds_the_path_and_the_vehicle_outline(rrd):
 def test_strips_built_in_one_piece_are_what_rerun_makes_of_them():
     rng = np.random.default_rng(0)
     strips = [rng.normal(size=(k, 2)) * 100 for k in (2, 5, 1, 17)]
-    ours = recording._strips(strips)
-    theirs = rr.components.LineStrip3DBatch([recording._flat(s) for s in strips]).as_arrow_array()
+    ours = writer._strips(strips)
+    theirs = rr.components.LineStrip3DBatch([writer._flat(s) for s in strips]).as_arrow_array()
     assert ours.type == theirs.type and ours.to_pylist() == theirs.to_pylist()
     assert rr.components.LineStrip3DBatch(ours).as_arrow_array() is ours  # taken as it is, not converted
-    assert recording._strips([]).to_pylist() == []
+    assert writer._strips([]).to_pylist() == []
 
 
 def test_recording_passes_rerun_rrd_verify(rrd):
@@ -111,7 +111,7 @@ def test_interrupted_write_leaves_no_file_under_the_final_name(result, tmp_path,
         if len(calls) == 3:
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(recording.rr, "send_columns", interrupt)
+    monkeypatch.setattr(writer.rr, "send_columns", interrupt)
     with pytest.raises(KeyboardInterrupt):
         write_recording(result, CIRCLE, tmp_path / "run.rrd", vehicle=CAR, properties={})
     assert list(tmp_path.iterdir()) == []
@@ -131,7 +131,7 @@ def test_a_truncated_recording_is_refused(rrd, tmp_path):
 
 
 def test_a_recording_of_another_format_is_refused(rrd, tmp_path, monkeypatch):
-    monkeypatch.setattr(recording, "FORMAT_VERSION", 0)
+    monkeypatch.setattr(reader, "FORMAT_VERSION", 0)
     with pytest.raises(RecordingError, match="format 2, this tflsim reads format 0"):
         read_recording(rrd)
 
@@ -167,3 +167,22 @@ def test_a_failed_run_is_recorded_with_its_reason(tmp_path):
     back = read_recording(write_recording(failed, circle, tmp_path / "f.rrd", vehicle=unicycle, properties={})).result
     assert (back.status, back.reason) == (failed.status, failed.reason)
     assert math.isnan(metrics(back)["lap_time_s"])
+
+
+def test_the_recorded_outcome_is_strict_json_and_non_finite_numbers_come_back(result, tmp_path):
+    """An episode's Result has no wall time (NaN): the outcome inside the .rrd is strict JSON (null
+    there), and reading it back gives NaN again, with the run's tube radius."""
+    import dataclasses
+    import json
+
+    episode = dataclasses.replace(result, wall_time=math.nan)
+    path = write_recording(episode, CIRCLE, tmp_path / "episode.rrd", vehicle=CAR, properties={})
+    chunks = reader._entities(path)
+    text = str(reader._property(chunks["/__properties/tflsim"], "result"))
+
+    def refuse(constant: str) -> None:
+        raise ValueError(f"not strict JSON: {constant}")
+
+    assert json.loads(text, parse_constant=refuse)["wall_time"] is None
+    back = read_recording(path).result
+    assert math.isnan(back.wall_time) and back.tube_radius == result.tube_radius

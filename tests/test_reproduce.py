@@ -5,7 +5,7 @@ import json
 import pytest
 
 from tflsim.cli import main
-from tflsim.reproduce import ITEMS
+from tflsim.reproduce.items import ITEMS
 
 
 @pytest.fixture(scope="module")

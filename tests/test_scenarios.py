@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 from controllers import make_controller
 from models import get_vehicle
 from paths import Circle, get_path
-from tflsim.metrics import metrics
-from tflsim.scenarios import SCENARIOS, ScenarioError, get_scenario
-from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.runs.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.sim.metrics import metrics
+from tflsim.sim.scenarios import SCENARIOS, ScenarioError, get_scenario
 
 
 def run(vehicle, path, scenario, *, controller="tfl", backend="mujoco", duration=6.0, seed=0, **initial):

@@ -11,10 +11,11 @@ import pytest
 from controllers import make_controller
 from models import get_vehicle
 from paths import get_path
-from tflsim.metrics import MetricsAccumulator, metrics
-from tflsim.recording import RecordingWriter, _entities, read_recording, write_recording
-from tflsim.result import Result
-from tflsim.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.recording.reader import _entities, read_recording
+from tflsim.recording.writer import RecordingWriter, write_recording
+from tflsim.runs.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.sim.metrics import MetricsAccumulator, metrics
+from tflsim.sim.result import Result
 
 
 def _rows(result: Result, rows: slice) -> Result:
@@ -54,10 +55,10 @@ def test_convergence_is_tracked_across_chunks():
         times=t, states=np.zeros((6, 3)), inputs=np.zeros(6), errors=np.array([1.0, 0.01, 0.01, 0.2, 0.01, 0.01]),
         progress=t, saturated=np.zeros(6, bool), singular=np.zeros(6, bool), max_slip=np.zeros(6),
         output_points=np.zeros((6, 2)), path_s=t, speeds=np.ones(6), heading_errors=np.zeros(6),
-        xi=np.zeros((6, 0)), target_progress=1.0, path_length=1.0, path_closed=False, started_on_path=False,
-        status="ok", reason="", wall_time=1.0,
+        xi=np.zeros((6, 0)), target_progress=1.0, path_length=10 * math.pi, path_closed=False, started_on_path=False,
+        status="ok", reason="", wall_time=1.0, tube_radius=5.0,
     )  # fmt: skip
-    for cut in range(1, 6):
+    for cut in range(1, 6):  # the default tolerance: 1 % of the tube radius, 0.05 m
         accumulator = MetricsAccumulator()
         accumulator.add(_rows(base, slice(0, cut)))
         accumulator.add(_rows(base, slice(cut, 6)))

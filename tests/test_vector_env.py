@@ -2,6 +2,7 @@
 
 import multiprocessing
 import os
+import re
 import warnings
 
 import gymnasium as gym
@@ -11,11 +12,11 @@ import pytest
 import tflsim  # noqa: F401  (registers the ids)
 from models import PhysicsOptions
 from paths.projection import cold_project
-from tflsim import compiled_loop as loop
-from tflsim.compiled_env import TIME_LIMIT
-from tflsim.env_batch import EnvBatch, ShardedStep, project_points
-from tflsim.simulation import InitialCondition
-from tflsim.vector_env import PathFollowingVectorEnv, _outcome, _take_actions
+from tflsim.envs.vector import PathFollowingVectorEnv, _outcome, _take_actions
+from tflsim.kernels import closed_loop as loop
+from tflsim.kernels.env_batch import EnvBatch, ShardedStep, project_points
+from tflsim.runs.simulation import InitialCondition
+from tflsim.sim.rules import TIME_LIMIT
 
 
 def make(count, **options):
@@ -168,7 +169,9 @@ def test_a_failed_warm_start_is_projected_cold_in_the_step_with_shards_as_with_o
     monkeypatch.setattr(EnvBatch, "_hand_back", lambda self, count: (handed_back.append(count), original(self, count)))
     runs, feet = [], []
     for threads in (1, 2):
-        envs = make(4, path="indy", threads=threads)
+        # A step of one physics step: its foot is the one projected cold (with more, the later
+        # physics steps of the period project warm from that foot).
+        envs = make(4, path="indy", threads=threads, control_period=PhysicsOptions().timestep)
         envs.reset(seed=1, options={"s": np.array([0.0, 300.0, 600.0, 900.0]), "offset": np.zeros(4)})
         for _ in range(3):
             envs.step(np.zeros((4, 1)))
@@ -284,6 +287,99 @@ def test_a_steps_outcome_is_the_shared_arrays_read_as_gymnasium_wants():
     assert np.array_equal(truncated, (code == loop.FINISHED) | (code == TIME_LIMIT))
     assert np.array_equal(terminated, (code != loop.RUNNING) & ~truncated)
     u = np.zeros(len(code))
-    assert _take_actions(np.full(len(code), 0.5), u, code, loop.RUNNING) == np.count_nonzero(code != loop.RUNNING)
-    assert np.all(u == 0.5)
-    assert _take_actions(np.r_[np.zeros(len(code) - 1), np.inf], u, code, loop.RUNNING) == -1 and np.all(u == 0.5)
+    actions = np.arange(len(code), dtype=float)[:, None]  # (N, 1), checked by the step before
+    assert _take_actions(actions, u, code, loop.RUNNING) == np.count_nonzero(code != loop.RUNNING)
+    assert np.array_equal(u, actions[:, 0])
+
+
+# Actions the batched action space (N, 1) does not contain, for N = 2: refused as gymnasium's
+# Box.contains refuses them; (N,) too (the batched space's shape is (N,) + the single (1,)).
+WRONG_SHAPES = {
+    "one number per sub-env, flat": np.array([0.1, 0.2]),
+    "too many sub-envs": np.zeros((3, 1)),
+    "too few sub-envs": np.zeros((1, 1)),
+    "too long rows": np.zeros((2, 2)),
+    "3-D": np.zeros((2, 1, 1)),
+    "empty": np.zeros(0),
+    "scalar": 0.1,
+    "list of too many rows": [[0.1], [0.2], [0.3]],
+}
+
+
+@pytest.mark.parametrize("actions", WRONG_SHAPES.values(), ids=WRONG_SHAPES.keys())
+def test_actions_of_another_shape_are_refused_naming_both_shapes(actions):
+    envs = make(2, path="circle:radius=100")
+    envs.reset(seed=0)
+    shape = np.shape(actions)
+    expected = rf"actions must have the action space's shape \(2, 1\), got shape {re.escape(str(shape))}"
+    with pytest.raises(ValueError, match=expected):
+        envs.step(actions)
+
+
+def test_a_flat_action_per_sub_env_is_told_how_to_reshape():
+    envs = make(2, path="circle:radius=100")
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match=r"reshape it to \(2, 1\)"):
+        envs.step(np.array([0.1, 0.2]))
+
+
+@pytest.mark.parametrize("actions", [[["0.1"], ["0.2"]], np.zeros((2, 1), dtype=complex), [[None], [0.1]]], ids=repr)
+def test_actions_that_are_not_real_numbers_are_refused(actions):
+    envs = make(2, path="circle:radius=100")
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions must be real numbers of the action space's shape \(2, 1\)"):
+        envs.step(actions)
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("kind", ["float64", "float32", "list"])
+def test_non_finite_actions_are_refused_naming_the_sub_env(value, kind):
+    envs = make(3, path="circle:radius=100")
+    envs.reset(seed=0)
+    actions = [[0.0], [0.0], [value]] if kind == "list" else np.array([[0.0], [0.0], [value]], dtype=kind)
+    with pytest.raises(ValueError, match=rf"actions\[2, 0\] = {value} is not a finite number; nothing was stepped"):
+        envs.step(actions)
+
+
+def test_refused_actions_change_nothing():
+    plain, refused = make(3, path="indy"), make(3, path="indy")
+    plain.reset(seed=0)
+    refused.reset(seed=0)
+    for k in range(5):
+        actions = np.full((3, 1), 0.01 * k)
+        a = plain.step(actions)
+        for wrong in (np.zeros(3), np.zeros((3, 2)), np.array([[0.0], [np.nan], [0.0]]), np.zeros(0)):
+            with pytest.raises(ValueError):
+                refused.step(wrong)
+        b = refused.step(actions)
+        for x, y in zip(a[:4], b[:4]):
+            np.testing.assert_array_equal(x, y)
+
+
+def test_correct_actions_of_any_float_kind_give_the_numbers_of_a_float64_array():
+    """Nested lists of Python floats, a float32 array (its values exactly), the space's own sample,
+    a view that is not contiguous."""
+    envs = make(3, path="indy")
+    envs.action_space.seed(3)
+    samples = [envs.action_space.sample() * 0.1 for _ in range(3)]
+    base = np.array([[0.01], [-0.02], [0.0]])
+    wide = np.repeat(base, 3, axis=1)  # wide[:, :1] is base as a strided view
+    forms = {
+        "float64": [base, *samples],
+        "list": [base.tolist(), *(s.tolist() for s in samples)],
+        "strided view": [wide[:, :1], *samples],
+        "float32 as float64": [base.astype(np.float32).astype(np.float64), *samples],
+        "float32": [base.astype(np.float32), *samples],
+    }
+    traces = {}
+    for name, actions in forms.items():
+        obs, _ = envs.reset(seed=1)
+        trace = [np.c_[obs, np.zeros((3, 3))]]
+        for action in actions:
+            obs, reward, terminated, truncated, _ = envs.step(action)
+            trace.append(np.c_[obs, reward, terminated, truncated])
+        traces[name] = np.array(trace)
+    np.testing.assert_array_equal(traces["float64"], traces["list"])
+    np.testing.assert_array_equal(traces["float64"], traces["strided view"])
+    np.testing.assert_array_equal(traces["float32 as float64"], traces["float32"])
+    assert not np.array_equal(traces["float64"], traces["float32"])  # float32's 0.01 is not float64's
