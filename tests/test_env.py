@@ -363,3 +363,45 @@ def test_correct_actions_of_any_float_kind_give_the_numbers_of_a_float64_array(c
     np.testing.assert_array_equal(traces["float64"], traces["list"])
     np.testing.assert_array_equal(traces["float32 as float64"], traces["float32"])
     assert not np.array_equal(traces["float64"], traces["float32"])  # float32's 0.01 is not float64's
+
+
+def test_both_envs_take_the_same_task_options_and_resolve_them_alike():
+    from tflsim.envs.task import TaskOptions
+    from tflsim.envs.vector import PathFollowingVectorEnv
+
+    given = {"control_period": 0.02, "time_limit": 12.0, "error_weight": 3.0, "lookahead": (0.0, 10.0)}
+    single = gym.make("tflsim/Car-v0", **given).unwrapped
+    batched = PathFollowingVectorEnv(2, "car", **given)
+    assert single.task.options == batched.task.options == TaskOptions(**given)
+    assert single.task.time_limit == batched.task.time_limit == 12.0
+    assert single.task.weights == batched.task.weights == (1.0, 3.0, 0.01)
+    np.testing.assert_array_equal(single.task.lookahead, batched.task.lookahead)
+    assert single.observation_space.shape == batched.single_observation_space.shape
+    # The defaults resolve from the vehicle: 1.5 laps' time at the nominal speed.
+    default = gym.make("tflsim/Car-v0").unwrapped.task
+    assert default.options == TaskOptions()
+    assert default.time_limit == pytest.approx(1.5 * default.path.length / default.nominal_speed)
+    assert default.nominal_speed == pytest.approx(50.0, rel=1e-9)  # the car's v, on the path
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"eror_weight": 1.0}, r"unknown options \['eror_weight'\].*error_weight"),
+        ({"control_period": 0.0}, "control_period must be > 0"),
+        ({"control_period": "fast"}, "control_period must be > 0"),
+        ({"time_limit": -1.0}, "time_limit must be > 0"),
+        ({"offset_range": float("nan")}, "offset_range must be a finite number"),
+        ({"error_weight": -1.0}, "error_weight must be a finite number >= 0"),
+        ({"random_start": True, "heading_range": True}, "heading_range must be a finite number"),
+        ({"lookahead": [0.0, float("inf")]}, "lookahead must be a sequence of finite distances"),
+    ],
+)
+def test_bad_task_options_are_refused_by_both_envs_naming_the_option(options, message):
+    from tflsim.envs.env import PathFollowingEnv
+    from tflsim.envs.vector import PathFollowingVectorEnv
+
+    with pytest.raises((TypeError, ValueError), match=message):
+        PathFollowingEnv("unicycle", **options)
+    with pytest.raises((TypeError, ValueError), match=message):
+        PathFollowingVectorEnv(2, "unicycle", **options)

@@ -30,7 +30,7 @@ from controllers.registry import UnknownControllerError, applicable, controller_
 from models import VEHICLES, Vehicle, get_vehicle
 from paths import Path, get_path
 from tflsim.atomic import json_ready
-from tflsim.runs.simulation import InitialCondition, SimulationOptions, simulate
+from tflsim.runs.simulation import InitialCondition, SimulationOptions, simulate, start_offset_limit
 from tflsim.sim.metrics import metrics
 from tflsim.sim.scenarios import get_scenario
 
@@ -167,7 +167,7 @@ def initial_condition(case: Case, vehicle: Vehicle, path: Path) -> InitialCondit
     s, offset, heading = 0.0, 0.0, 0.0
     if case.seed != 0:
         rng = np.random.default_rng([case.seed, 7])  # independent of the scenario's stream
-        a = min(case.offset_range, path.tube_radius / 2)
+        a = start_offset_limit(case.offset_range, path.tube_radius)
         s = float(rng.uniform(0.0, path.length)) if path.closed else 0.0
         offset = float(rng.uniform(-a, a))
         heading = float(rng.uniform(-case.heading_range, case.heading_range))

@@ -14,23 +14,20 @@ Registered ids (after ``import tflsim``, or ``gymnasium.make("tflsim:tflsim/Car-
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 
 from controllers.tfl import TFLController
-from models import PhysicsOptions, get_vehicle
-from paths import Path, get_path
+from paths import Path
 from paths.compiled import path_data
 from tflsim.envs.render import TopView, record_episode
-from tflsim.envs.task import DEFAULT_PATHS, curvature_table
+from tflsim.envs.task import TaskOptions, resolve_task
 from tflsim.kernels import closed_loop as loop
 from tflsim.kernels.drivers import Plant, joint_plant, own_model_plant
 from tflsim.kernels.env_batch import EnvBatch, EnvTask, Feet, checked_action, projection_of
 from tflsim.kernels.env_step import ARC, CODE, DIST, PROGRESS, REWARD, SLIP, T
-from tflsim.kernels.source import generated
 from tflsim.runs.simulation import InitialCondition
 from tflsim.sim import rules
 from tflsim.sim.result import Result, RowLog, build_result
@@ -88,17 +85,23 @@ class PathFollowingEnv(gym.Env):
 
     Args:
       vehicle: a registered vehicle name. vehicle_params: its parameters (SI).
-      path: a path spec or a :class:`paths.Path`; default per vehicle (:data:`DEFAULT_PATHS`).
-      backend: ``"mujoco"`` or ``"ode"``. control_period: s. physics: MuJoCo options.
+      path: a path spec or a :class:`paths.Path`; default per vehicle (:data:`tflsim.envs.task.DEFAULT_PATHS`).
+      backend: ``"mujoco"`` or ``"ode"``.
       scenario: disturbances (``tflsim.sim.scenarios.get_scenario`` spec).
-      lookahead: curvature look-ahead distances, m (default 0, 1, 2, 4 x the vehicle's
-        path speed x 1 s).
       include_state, include_transverse: observation parts.
       render_mode: ``"rgb_array"`` (MuJoCo's offscreen renderer, a top view following the
         vehicle) or ``"rerun"`` (each episode written to ``rrd_path``, formatted with ``episode``).
       compiled: step in compiled code (:mod:`tflsim.kernels.env_step`: one call a step, 10-15x
         faster, the same numbers to 1e-9) or in Python (``False``); ``None``: compiled where it
         applies (the mujoco backend, no scenario, a path with compiled geometry).
+      task_options: the task's keywords, as :class:`tflsim.envs.task.TaskOptions` lists them
+        (``control_period``, ``physics``, ``time_limit``, ``offset_range``, ``heading_range``,
+        ``random_start``, ``progress_weight``, ``error_weight``, ``effort_weight``, ``lookahead``),
+        the same for the vector env; :attr:`task` holds them resolved for the vehicle and path.
+
+    Raises:
+      TypeError: an unknown keyword (named, with the valid ones).
+      ValueError: an option out of its range (named).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "rerun"], "render_fps": 30}
@@ -110,50 +113,30 @@ class PathFollowingEnv(gym.Env):
         *,
         vehicle_params: dict[str, float] | None = None,
         backend: str = "mujoco",
-        control_period: float = 0.01,
-        physics: PhysicsOptions = PhysicsOptions(),
         scenario: str = "none",
-        time_limit: float | None = None,
-        offset_range: float = 1.0,
-        heading_range: float = 0.1,
-        random_start: bool = True,
-        progress_weight: float = 1.0,
-        error_weight: float = 1.0,
-        effort_weight: float = 0.01,
-        lookahead: Sequence[float] | None = None,
         include_state: bool = False,
         include_transverse: bool = True,
         render_mode: str | None = None,
         rrd_path: str = "tflsim-episode-{episode}.rrd",
         render_size: tuple[int, int] = (480, 640),
         compiled: bool | None = None,
+        **task_options: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        if not control_period > 0:
-            raise ValueError(f"control_period must be > 0 s, got {control_period!r}")
-        self.vehicle = get_vehicle(vehicle, **(vehicle_params or {}))
-        self.path = get_path(path if path is not None else DEFAULT_PATHS.get(vehicle, self.vehicle.spec.analysis_path))
+        options = TaskOptions.from_keywords(task_options, owner="PathFollowingEnv")
+        self.task = resolve_task(vehicle, path, vehicle_params=vehicle_params, options=options)
+        self.vehicle, self.path, self.control_period = self.task.vehicle, self.task.path, options.control_period
         self.rollout = Rollout(
             self.vehicle,
             self.path,
             backend=backend,
-            period=control_period,
-            physics=physics,
+            period=options.control_period,
+            physics=options.physics,
             disturbances=get_scenario(scenario),
         )
-        self.control_period = control_period
         self.render_mode, self.rrd_path, self.render_size = render_mode, rrd_path, render_size
-        self.offset_range, self.heading_range, self.random_start = offset_range, heading_range, random_start
-        self.weights = (progress_weight, error_weight, effort_weight)
         self.include_state, self.include_transverse = include_state, include_transverse
-        on_path = InitialCondition().resolve(self.vehicle, self.path)
-        self.nominal_speed = float(np.linalg.norm(self.vehicle.output_velocity(on_path)))
-        self.lookahead = np.asarray(
-            lookahead if lookahead is not None else [0.0, 1.0, 2.0, 4.0] * np.array(self.nominal_speed), dtype=float
-        )
-        self._curvature_s, self._curvature = curvature_table(self.path)
-        self.time_limit = time_limit if time_limit is not None else 1.5 * self.path.length / self.nominal_speed
         self._lower, self._upper = self.vehicle.state_bounds()
         self._transverse = None
         if include_transverse:
@@ -163,7 +146,7 @@ class PathFollowingEnv(gym.Env):
         # float64: an action is applied exactly as given (a controller acting through the env
         # reproduces tflsim run bit for bit).
         self.action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
-        size = 3 + len(self.lookahead) + (self._transverse.law.relative_degree if self._transverse else 0)
+        size = 3 + len(self.task.lookahead) + (self._transverse.law.relative_degree if self._transverse else 0)
         size += self.vehicle.n if include_state else 0
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
         # The compiled step's row: the observation, the state twice, the output point (env_step.observe).
@@ -174,7 +157,7 @@ class PathFollowingEnv(gym.Env):
             slice(size + n, size + 2 * n),
             slice(size + 2 * n, None),
         )
-        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / control_period))}
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.control_period))}
         self.episode = 0
         self._top_view: TopView | None = None  # made by the first render()
         self._ended = True
@@ -203,17 +186,8 @@ class PathFollowingEnv(gym.Env):
             return None
         if compiled is False:
             return None
-        relative_degree = self.vehicle.spec.approximate_relative_degree
-        return EnvTask(
-            vehicle=self.vehicle,
-            path=self.path,
+        return self.task.compiled(
             path_data=data,
-            module=generated(self.vehicle.spec, relative_degree),
-            period=self.control_period,
-            weights=self.weights,
-            time_limit=self.time_limit,
-            lookahead=self.lookahead,
-            curvature=(self._curvature_s, self._curvature),
             observe_xi=self._transverse.law.relative_degree if self._transverse else 0,
             observe_state=self.include_state,
             max_slip_ratio=self.rollout.max_slip_ratio,
@@ -234,14 +208,10 @@ class PathFollowingEnv(gym.Env):
         unknown = set(options) - {"s", "offset", "heading_offset", "state"}
         if unknown:
             raise ValueError(f"reset options {sorted(unknown)} unknown; use s, offset, heading_offset or state")
-        a = min(self.offset_range, self.path.tube_radius / 2)
-        drawn = {
-            "offset": float(self.np_random.uniform(-a, a)),
-            "heading_offset": float(self.np_random.uniform(-self.heading_range, self.heading_range)),
-            "s": float(self.np_random.uniform(0.0, self.path.length))
-            if self.path.closed and self.random_start
-            else 0.0,
-        }
+        low, high = self.task.start_limits()
+        drawn = {"s": 0.0}
+        for key, lower, upper in zip(("offset", "heading_offset", "s"), low, high):
+            drawn[key] = float(self.np_random.uniform(lower, upper))
         state = options.pop("state", None)
         initial = InitialCondition(**{**drawn, **options}, state=None if state is None else tuple(state))
         self.initial = initial
@@ -298,10 +268,10 @@ class PathFollowingEnv(gym.Env):
             terminated = bool(reason)
         if not reason:
             reason = "" if self.path.closed else self.rollout.completed(1.0)
-            if not reason and self.rollout.t >= self.time_limit - 1e-9:
+            if not reason and self.rollout.t >= self.task.time_limit - 1e-9:
                 reason = rules.EPISODE_REASONS[rules.TIME_LIMIT]
             truncated = bool(reason)
-        w_progress, w_error, w_effort = self.weights
+        w_progress, w_error, w_effort = self.task.weights
         e = self.rollout.projection.distance if not terminated or math.isfinite(self.rollout.projection.distance) else 0
         reward = rules.step_reward(
             w_progress, w_error, w_effort, self.rollout.progress - before, e, u, self.control_period
@@ -378,9 +348,9 @@ class PathFollowingEnv(gym.Env):
         projection = self.path.project(y, hint=self.rollout.projection) if x is not self.rollout.x else None
         projection = projection or self.rollout.projection
         velocity = self.vehicle.output_velocity(x)
-        ahead = projection.s + self.lookahead
+        ahead = projection.s + self.task.lookahead
         ahead = np.mod(ahead, self.path.length) if self.path.closed else np.clip(ahead, 0.0, self.path.length)
-        curvatures = np.interp(ahead, self._curvature_s, self._curvature)
+        curvatures = np.interp(ahead, *self.task.curvature)
         tx, ty = projection.tangent
         heading_error = math.atan2(tx * velocity[1] - ty * velocity[0], tx * velocity[0] + ty * velocity[1])
         # Speed from the output point's motion over the last period (the model's own velocity would

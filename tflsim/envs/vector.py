@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple
 
@@ -27,16 +26,14 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from controllers.synthesis import abstract_law
-from models import PhysicsOptions, get_vehicle
-from paths import Path, get_path
+from paths import Path
 from paths import compiled as compiled_paths
 from paths.compiled import path_data
-from tflsim.envs.task import DEFAULT_PATHS, curvature_table
+from tflsim.envs.task import TaskOptions, resolve_task
 from tflsim.kernels import closed_loop as loop
 from tflsim.kernels.drivers import fleet_plant
-from tflsim.kernels.env_batch import EnvBatch, EnvTask, Feet, ShardedStep, checked_action, project_points
-from tflsim.kernels.source import generated
-from tflsim.runs.simulation import InitialCondition, place_beside
+from tflsim.kernels.env_batch import EnvBatch, Feet, ShardedStep, checked_action, project_points
+from tflsim.runs.simulation import place_beside
 from tflsim.sim.rules import TIME_LIMIT
 
 
@@ -60,9 +57,8 @@ class _Starts(NamedTuple):
 class PathFollowingVectorEnv(VectorEnv):
     """``num_envs`` copies of :class:`tflsim.envs.env.PathFollowingEnv`'s task, batched.
 
-    Args: as :class:`tflsim.envs.env.PathFollowingEnv` (``vehicle``, ``path``, ``vehicle_params``,
-    ``control_period``, ``physics``, ``time_limit``, ``offset_range``, ``heading_range``,
-    ``random_start``, the reward weights, ``lookahead``), plus ``num_envs`` and ``threads`` (fleet
+    Args: as :class:`tflsim.envs.env.PathFollowingEnv` (``vehicle``, ``path``, ``vehicle_params``
+    and the task's keywords, :class:`tflsim.envs.task.TaskOptions`), plus ``num_envs`` and ``threads`` (fleet
     models stepped in parallel, in one compiled call on numba's threads: a few us a step, so they
     pay off from tens of vehicles a thread; where numba has no thread-safe layer (OpenMP or TBB),
     and in a forked child of a process that used them, on Python threads, ~0.13 ms a step); the
@@ -82,49 +78,21 @@ class PathFollowingVectorEnv(VectorEnv):
         path: str | Path | None = None,
         *,
         vehicle_params: dict[str, float] | None = None,
-        control_period: float = 0.01,
-        physics: PhysicsOptions = PhysicsOptions(),
-        time_limit: float | None = None,
-        offset_range: float = 1.0,
-        heading_range: float = 0.1,
-        random_start: bool = True,
-        progress_weight: float = 1.0,
-        error_weight: float = 1.0,
-        effort_weight: float = 0.01,
-        lookahead: Sequence[float] | None = None,
         threads: int = 1,
+        **task_options: Any,
     ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
         if not (isinstance(threads, int) and threads >= 1):
             raise ValueError(f"threads must be a whole number >= 1, got {threads!r}")
+        options = TaskOptions.from_keywords(task_options, owner="PathFollowingVectorEnv")
+        self.task = resolve_task(vehicle, path, vehicle_params=vehicle_params, options=options)
         self.num_envs = num_envs
-        self.vehicle = get_vehicle(vehicle, **(vehicle_params or {}))
-        self.path = get_path(path if path is not None else DEFAULT_PATHS.get(vehicle, self.vehicle.spec.analysis_path))
-        self.control_period = control_period
+        self.vehicle, self.path, self.control_period = self.task.vehicle, self.task.path, options.control_period
         relative_degree = self.vehicle.spec.approximate_relative_degree
         r = abstract_law(self.vehicle.spec, relative_degree)[0].relative_degree
-        self._physics = dataclasses.replace(physics, actuation="joint")
-        on_path = InitialCondition().resolve(self.vehicle, self.path)
-        nominal = float(np.linalg.norm(self.vehicle.output_velocity(on_path)))
-        self.lookahead = np.asarray(lookahead if lookahead is not None else [0.0, 1.0, 2.0, 4.0] * np.array(nominal))
-        self.time_limit = time_limit if time_limit is not None else 1.5 * self.path.length / nominal
-        self.offset_range, self.heading_range, self.random_start = offset_range, heading_range, random_start
-        self.weights = (progress_weight, error_weight, effort_weight)
-        self._task = EnvTask(
-            vehicle=self.vehicle,
-            path=self.path,
-            path_data=path_data(self.path),
-            module=generated(self.vehicle.spec, relative_degree),
-            period=control_period,
-            weights=self.weights,
-            time_limit=self.time_limit,
-            lookahead=np.asarray(self.lookahead, dtype=float),
-            curvature=curvature_table(self.path),
-            observe_xi=r,
-            observe_state=False,
-            info=False,
-        )
+        self._physics = dataclasses.replace(options.physics, actuation="joint")
+        self._task = self.task.compiled(path_data=path_data(self.path), observe_xi=r, observe_state=False, info=False)
         limit = self.vehicle.input_limit
         self.single_action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
         size = (self._task.observation_size,)
@@ -145,10 +113,7 @@ class PathFollowingVectorEnv(VectorEnv):
         projections are compiled calls for all of them, the twin's drifts and output points one
         vectorised call; only the placing goes vehicle by vehicle. (The compiled frames agree with
         :meth:`InitialCondition.resolve`'s :meth:`paths.Path.frenet` to ~1e-11 m, not bit for bit.)"""
-        a = min(self.offset_range, self.path.tube_radius / 2)
-        low, high = [-a, -self.heading_range], [a, self.heading_range]
-        if self.path.closed and self.random_start:
-            low, high = [*low, 0.0], [*high, self.path.length]
+        low, high = self.task.start_limits()
         # One (k, 2 or 3) draw: the numbers one draw per vehicle and quantity gives, in that order.
         drawn = self.np_random.uniform(low, high, size=(len(which), len(low)))
         starts = {"offset": drawn[:, 0], "heading_offset": drawn[:, 1]}

@@ -27,7 +27,7 @@ from tflsim.sim.result import ChunkStream, Result, RowLog, build_result
 from tflsim.sim.rollout import Rollout
 from tflsim.sim.scenarios import get_scenario
 
-__all__ = ["InitialCondition", "Result", "SimulationOptions", "place_beside", "simulate"]
+__all__ = ["InitialCondition", "Result", "SimulationOptions", "place_beside", "simulate", "start_offset_limit"]
 
 
 @dataclass(frozen=True)
@@ -65,6 +65,12 @@ class InitialCondition:
             return np.array(self.state, dtype=float)
         frame = path.frenet(np.array(self.s))
         return place_beside(vehicle, frame, offset=self.offset, heading_offset=self.heading_offset)
+
+
+def start_offset_limit(offset_range: float, tube_radius: float) -> float:
+    """The largest sideways offset (m) a random start is drawn with: ``offset_range``, but half the
+    tube radius at most (a start nearer the tube's edge would end before the controller acts)."""
+    return min(offset_range, tube_radius / 2)
 
 
 def place_beside(vehicle: Vehicle, frame: Mapping[str, Any], *, offset: float, heading_offset: float) -> np.ndarray:
