@@ -391,22 +391,12 @@ def memory() -> list[str]:
     return rows
 
 
-def start_up() -> list[str]:
-    command = [sys.executable, "-m", "tflsim.cli", "run", "car", "indy", "--duration", "0.001", "--out", ""]
-    times = []
-    for _ in range(3):
-        start = time.perf_counter()
-        subprocess.run(command, check=True, capture_output=True)
-        times.append(time.perf_counter() - start)
-    return [f"| `tflsim run` to its first step and out (warm) | {min(times):.2f} s | | goal < 2 s |"]
-
-
 def main() -> None:
     print("## Speed against the speed issue's goals\n")
     print(f"Machine: {machine()}; one thread unless a row says otherwise.\n")
     print("| what | measured | reference (same run) | ratio |")
     print("|---|---|---|---|")
-    for rows in (one_vehicle(), many_vehicles(), env_step(), path_length(), bench_workers(), memory(), start_up()):
+    for rows in (one_vehicle(), many_vehicles(), env_step(), path_length(), bench_workers(), memory()):
         print("\n".join(rows))
 
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import solve_continuous_are
 
 from controllers.base import Controller, require_positive
 from controllers.steering import YawRateActuation, wrap_angle
@@ -45,6 +44,8 @@ class LQR(Controller):
         max_correction: float = 0.5,
         servo_rate: float = 10.0,
     ) -> None:
+        from scipy.linalg import solve_continuous_are
+
         require_positive(
             max_error=max_error,
             max_heading_error=max_heading_error,

@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import sympy as sp
 
 from models import Vehicle
 
@@ -29,6 +28,8 @@ class YawRateActuation:
     """
 
     def __init__(self, vehicle: Vehicle, *, servo_rate: float = 10.0) -> None:
+        import sympy as sp
+
         sym = vehicle.symbolic()
         values = {sym.params[k]: v for k, v in vehicle.params.items()}
         f, g = sym.f.subs(values), sym.g.subs(values)

@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from controllers.base import Controller
 from controllers.gains import check_hurwitz, gains_from_poles
-from controllers.synthesis import SynthesisError, abstract_law
+from controllers.numeric_law import numeric_law
 from models import Vehicle
 from paths import Path
+
+if TYPE_CHECKING:
+    from controllers.synthesis import TransverseLaw
 
 
 def thesis_gains(relative_degree: int) -> tuple[float, ...]:
@@ -56,8 +60,9 @@ class TFLController(Controller):
             raise ValueError(f"singular_tolerance must be >= 0, got {singular_tolerance!r}")
         if implicit not in path.implicit_kinds:
             raise ValueError(f"path {path.name!r} offers implicit functions {path.implicit_kinds}, not {implicit!r}")
-        self.law, self._compiled = abstract_law(vehicle.spec, relative_degree)
-        r = self.law.relative_degree
+        self._numeric = numeric_law(vehicle.spec, relative_degree)
+        self._imposed_degree = relative_degree
+        r = self.relative_degree = self._numeric.relative_degree
         if gains is not None and poles is not None:
             raise ValueError("give gains or poles, not both")
         if poles is not None:
@@ -65,12 +70,13 @@ class TFLController(Controller):
         self.gains = check_hurwitz(thesis_gains(r) if gains is None else gains, relative_degree=r)
         self.implicit_kind = implicit
         self.singular_tolerance = singular_tolerance
-        self.is_tfl = not self.law.approximate
+        self.approximate = self._numeric.approximate
+        self.is_tfl = not self.approximate
         self._params = list(vehicle.params.values())
         speeds = {s.target for s in vehicle.spec.servos if s.target}
         self._speed_index = list(vehicle.params).index(speeds.pop()) if len(speeds) == 1 else None
         self._lower, self._upper = vehicle.state_bounds()
-        self._jet_length = len(self.law.args[2])
+        self._jet_length = self._numeric.jet_length
         super().__init__(vehicle, path)
         if relative_degree is None:
             self._check_relative_degree_on_path()
@@ -82,15 +88,26 @@ class TFLController(Controller):
         x = self.vehicle.state_on_path(
             self.path.position(np.array(0.0)), math.atan2(f["T"][1], f["T"][0]), float(f["kappa"])
         )
+        self._hint = self.path.project(self.vehicle.output(x), near_s=0.0)  # placed at s = 0: no search
         _, _, gain, _ = self.transverse(x)
         self.reset()
         if abs(gain) <= max(self.singular_tolerance, 1e-9):
-            r = self.law.relative_degree
+            from controllers.synthesis import SynthesisError
+
+            r = self.relative_degree
             raise SynthesisError(
                 f"{self.vehicle.name}: L_g L_f^{r - 1} alpha vanishes on the path, so alpha = gamma o h has no "
                 f"relative degree {r} there and TFL by Corollary 3.1.2 does not apply; pass "
                 f"relative_degree={r + 1} for the approximate law that ignores it (Remark 4.4.2, not a TFL solution)"
             )
+
+    @property
+    def law(self) -> TransverseLaw:
+        """The symbolic law (:class:`controllers.synthesis.TransverseLaw`), derived in sympy when
+        first asked for; running the controller needs only its numbers."""
+        from controllers.synthesis import abstract_law
+
+        return abstract_law(self.vehicle.spec, self._imposed_degree)[0]
 
     def reset(self) -> None:
         self._hint = None
@@ -112,7 +129,7 @@ class TFLController(Controller):
         )
         if projection is not None:
             self._hint = projection
-        xi, drift, gain = self._compiled(list(x), self._params, jet[: self._jet_length])
+        xi, drift, gain = self._numeric.evaluate(list(x), self._params, jet[: self._jet_length])
         return tuple(xi), drift, gain, valid
 
     def _law(self, x: np.ndarray, t: float) -> tuple[float, bool, tuple[float, ...]]:

@@ -10,16 +10,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-
-import sympy as sp
+from typing import TYPE_CHECKING
 
 from models.drawing import scale_drawing
 from models.parameters import Parameter
 from models.spec import InputVar, StateVar, TypicalManoeuvre, VehicleSpec, VelocityServo
 
+if TYPE_CHECKING:  # sympy is imported where the model is derived
+    import sympy as sp
+
 
 def dynamics(x: sp.Matrix, p: dict[str, sp.Symbol]) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
     """(4.6): ``x' = (v cos x3, v sin x3, v tan(x4) / l, 0) + (0, 0, 0, 1) u``."""
+    import sympy as sp
+
     x1, x2, x3, x4 = x
     v, l = p["v"], p["l"]
     f = sp.Matrix([v * sp.cos(x3), v * sp.sin(x3), v / l * sp.tan(x4), 0])

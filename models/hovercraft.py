@@ -14,15 +14,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-
-import sympy as sp
+from typing import TYPE_CHECKING
 
 from models.parameters import Parameter
 from models.spec import InputVar, StateVar, TypicalManoeuvre, VehicleSpec, VelocityServo
 
+if TYPE_CHECKING:  # sympy is imported where the model is derived
+    import sympy as sp
+
 
 def dynamics(x: sp.Matrix, p: dict[str, sp.Symbol]) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
     """(4.11) with yaw inertia ``m33`` and yaw damping ``d33`` kept."""
+    import sympy as sp
+
     x1, x2, x3, x4 = x
     v, m33, d33 = p["v"], p["m33"], p["d33"]
     f = sp.Matrix(
@@ -52,6 +56,8 @@ def vessel_model(
     Returns:
       x (6, 1) symbols, drift f (6, 1) and input matrix G (6, 3).
     """
+    import sympy as sp
+
     x = sp.Matrix(sp.symbols("x1:7", real=True))
     _, _, x3, x4, x5, x6 = x
     f = sp.Matrix(

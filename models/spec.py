@@ -10,14 +10,19 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import sympy as sp
 
+from models import parameters as model_parameters
 from models.parameters import Parameter, ParameterError, resolve_parameters
+
+if TYPE_CHECKING:  # sympy is imported where a model is derived, not to list or describe one
+    import sympy as sp
 
 
 @dataclass(frozen=True)
@@ -93,7 +98,7 @@ class SymbolicModel:
         return self.x.shape[0]
 
 
-Dynamics = Callable[[sp.Matrix, Mapping[str, sp.Symbol]], tuple[sp.Matrix, sp.Matrix, sp.Matrix]]
+Dynamics = Callable[["sp.Matrix", Mapping[str, "sp.Symbol"]], tuple["sp.Matrix", "sp.Matrix", "sp.Matrix"]]
 
 
 @dataclass(frozen=True, eq=False)  # identity hash: specs key the caches below
@@ -183,12 +188,33 @@ class VehicleSpec:
         """The symbolic twin, built once per spec (cached)."""
         return _build_symbolic(self)
 
+    def twin_digest(self) -> str | None:
+        """A digest of everything the symbolic twin is derived from: the spec's states,
+        parameters and joints, the source of the module defining :attr:`dynamics` and of this
+        one, and sympy's version. None where the dynamics are not defined in a file (then
+        nothing derived from the twin is kept in the cache)."""
+        return _twin_digest(self)
+
     def bind(self, **params: float) -> Vehicle:
         """This vehicle with parameter values (defaults for those not given)."""
         return Vehicle(self, resolve_parameters(self.parameters, params, owner=self.name))
 
 
+@functools.cache
+def _twin_digest(spec: VehicleSpec) -> str | None:
+    # Imported here: the tflsim package registers its envs by the vehicles' names, from this package.
+    from tflsim.cache import digest, sources, versions
+
+    file = Path(spec.dynamics.__code__.co_filename)
+    if not file.is_file():
+        return None
+    described = repr((spec.name, spec.states, spec.input, spec.parameters, spec.joint_positions, spec.rate_states))
+    return digest(described, sources(file, sys.modules[__name__], model_parameters), versions("sympy"))
+
+
 def _symbol_for(p: Parameter) -> sp.Symbol:
+    import sympy as sp
+
     # Sign assumptions from the valid range let sympy simplify sqrt(l**2) etc.
     if p.lower > 0 or (p.lower == 0 and (p.lower_open or p.nonzero)):
         return sp.Symbol(p.name, positive=True)
@@ -199,6 +225,8 @@ def _symbol_for(p: Parameter) -> sp.Symbol:
 
 @functools.cache
 def _build_symbolic(spec: VehicleSpec) -> SymbolicModel:
+    import sympy as sp
+
     x = sp.Matrix([sp.Symbol(s.name, real=True) for s in spec.states])
     params = {p.name: _symbol_for(p) for p in spec.parameters}
     f, g, h = spec.dynamics(x, params)
@@ -208,41 +236,43 @@ def _build_symbolic(spec: VehicleSpec) -> SymbolicModel:
     return SymbolicModel(x=x, u=sp.Symbol("u", real=True), params=params, f=f, g=g, h=h)
 
 
-@functools.cache
-def _lambdified(spec: VehicleSpec) -> Callable[..., Any]:
-    sym = spec.symbolic()
-    args = (list(sym.x), list(sym.params.values()))
-    return sp.lambdify(args, [sym.f, sym.g, sym.h], modules="numpy", cse=True)
-
-
 #: Up to this many states, :meth:`Vehicle.drifts_and_outputs` goes state by state (a vector env
 #: restarting a few cars), where numpy's overhead a call outweighs vectorising.
 _FEW_STATES = 16
 
 
 @functools.cache
-def _lambdified_elements(spec: VehicleSpec, modules: str = "numpy") -> Callable[..., Any]:
-    """f and h element by element (lists, not matrices), for state arrays (``"numpy"``: an element
-    that does not depend on the state comes back as one number, which the caller broadcasts) or
-    for one state in Python floats (``"math"``)."""
-    sym = spec.symbolic()
-    args = (list(sym.x), list(sym.params.values()))
-    return sp.lambdify(args, [list(sym.f), list(sym.h)], modules=modules, cse=True)
+def _numeric(spec: VehicleSpec, what: str, modules: str) -> Callable[..., Any]:
+    """The twin's expressions ``what`` as a function of ``(x, params)`` over ``modules`` (sympy's
+    ``lambdify``), kept in the cache (:func:`tflsim.cache.kept_function`): sympy is imported only
+    to derive one that is not kept yet.
 
+    ``what``: ``"fgh"`` (the matrices f, g, h), ``"elements"`` (f and h element by element, lists:
+    with ``"numpy"`` an element that does not depend on the state comes back as one number, which
+    the caller broadcasts), ``"output_velocity"`` (dh/dx f and dh/dx g), ``"output"`` (h).
+    """
 
-@functools.cache
-def _lambdified_output_velocity(spec: VehicleSpec) -> Callable[..., Any]:
-    sym = spec.symbolic()
-    jacobian = sym.h.jacobian(sym.x)
-    terms = [list(jacobian * sym.f), list(jacobian * sym.g)]
-    return sp.lambdify((list(sym.x), list(sym.params.values())), terms, modules="math", cse=True)
+    def derive() -> tuple[Callable[..., Any], dict]:
+        import sympy as sp
 
+        sym = spec.symbolic()
+        args = (list(sym.x), list(sym.params.values()))
+        if what == "fgh":
+            return sp.lambdify(args, [sym.f, sym.g, sym.h], modules=modules, cse=True), {}
+        if what == "elements":
+            return sp.lambdify(args, [list(sym.f), list(sym.h)], modules=modules, cse=True), {}
+        if what == "output_velocity":
+            jacobian = sym.h.jacobian(sym.x)
+            terms = [list(jacobian * sym.f), list(jacobian * sym.g)]
+            return sp.lambdify(args, terms, modules=modules, cse=True), {}
+        # Scalar math: the output is evaluated once per control step, where numpy's overhead dominates.
+        return sp.lambdify(args, list(sym.h), modules=modules), {}
 
-@functools.cache
-def _lambdified_output(spec: VehicleSpec) -> Callable[..., Any]:
-    sym = spec.symbolic()
-    # Scalar math: the output is evaluated once per control step, where numpy's overhead dominates.
-    return sp.lambdify((list(sym.x), list(sym.params.values())), list(sym.h), modules="math")
+    from tflsim.cache import kept_function  # see _twin_digest
+
+    twin = spec.twin_digest()
+    key = twin and f"{spec.name}_{what}_{modules}_{twin}"
+    return kept_function("models", key, derive, modules=modules)[0]
 
 
 @dataclass(frozen=True)
@@ -304,7 +334,7 @@ class Vehicle:
         Returns:
           f(x), g(x) with shape (n,), and h(x) with shape (2,).
         """
-        f, g, h = _lambdified(self.spec)(list(x), list(self.params.values()))
+        f, g, h = _numeric(self.spec, "fgh", "numpy")(list(x), list(self.params.values()))
         return (
             np.asarray(f, dtype=float).reshape(-1),
             np.asarray(g, dtype=float).reshape(-1),
@@ -328,11 +358,11 @@ class Vehicle:
         # State by state in Python floats where numpy's overhead an operation costs more (and only
         # finite states: math raises where numpy gives NaN).
         if count <= _FEW_STATES and np.isfinite(x).all():
-            one = _lambdified_elements(self.spec, "math")
+            one = _numeric(self.spec, "elements", "math")
             table = np.array([[*f, *h] for f, h in (one(state, params) for state in x.tolist())], dtype=float)
             table = table.reshape(count, self.n + 2)
         else:
-            f, h = _lambdified_elements(self.spec)(list(x.T), params)
+            f, h = _numeric(self.spec, "elements", "numpy")(list(x.T), params)
             table = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (count,)) for v in (*f, *h)], axis=1)
         return table[:, : self.n], table[:, self.n :]
 
@@ -343,9 +373,9 @@ class Vehicle:
 
     def output_velocity(self, x: np.ndarray, u: float = 0.0) -> np.ndarray:
         """``dh/dx (f(x) + g(x) u)``: the output point's velocity, shape (2,), m/s."""
-        drift, gain = _lambdified_output_velocity(self.spec)(list(x), list(self.params.values()))
+        drift, gain = _numeric(self.spec, "output_velocity", "math")(list(x), list(self.params.values()))
         return np.array(drift, dtype=float) + u * np.array(gain, dtype=float)
 
     def output(self, x: np.ndarray) -> np.ndarray:
         """``y = h(x)``, shape (2,), metres."""
-        return np.array(_lambdified_output(self.spec)(list(x), list(self.params.values())))
+        return np.array(_numeric(self.spec, "output", "math")(list(x), list(self.params.values())))

@@ -16,16 +16,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-
-import sympy as sp
+from typing import TYPE_CHECKING
 
 from models.drawing import scale_drawing
 from models.parameters import Parameter
 from models.spec import InputVar, StateVar, TypicalManoeuvre, VehicleSpec, VelocityServo
 
+if TYPE_CHECKING:  # sympy is imported where the model is derived
+    import sympy as sp
+
 
 def dynamics(x: sp.Matrix, p: dict[str, sp.Symbol]) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
     """(4.13), corrected: ``x4' = (v / L) sin(x3 - x4)``."""
+    import sympy as sp
+
     x1, x2, x3, x4 = x
     v, L = p["v"], p["L"]
     f = sp.Matrix([v * sp.cos(x3), v * sp.sin(x3), 0, v / L * sp.sin(x3 - x4)])

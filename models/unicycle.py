@@ -7,15 +7,19 @@ State ``x = (x1, x2, x3)``: axle position (m) and heading (rad); input ``u = x3'
 from __future__ import annotations
 
 from collections.abc import Mapping
-
-import sympy as sp
+from typing import TYPE_CHECKING
 
 from models.parameters import Parameter
 from models.spec import InputVar, StateVar, TypicalManoeuvre, VehicleSpec, VelocityServo
 
+if TYPE_CHECKING:  # sympy is imported where the model is derived
+    import sympy as sp
+
 
 def dynamics(x: sp.Matrix, p: dict[str, sp.Symbol]) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
     """(4.1): ``x' = (v cos x3, v sin x3, 0) + (0, 0, 1) u``, ``y = (x1, x2)``."""
+    import sympy as sp
+
     x1, x2, x3 = x
     v = p["v"]
     f = sp.Matrix([v * sp.cos(x3), v * sp.sin(x3), 0])

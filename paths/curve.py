@@ -13,20 +13,22 @@ last one an open curve's end too. Positions are in m, derivatives in ``u`` in m 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple, Protocol
+import functools
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
 
 if TYPE_CHECKING:
     import numpy as np
     from scipy.spatial import cKDTree
 
 
-class Samples(NamedTuple):
+@dataclass(frozen=True)
+class Samples:
     """Points evenly spaced in arc length, for the cold search and for polylines.
 
     Attributes:
       s, u, segment: (k,) arc length (m), parameter and segment of each sample.
       xy: (k, 2) positions, m.
-      tree: KD-tree on ``xy``.
       max_spacing: the largest distance between neighbouring samples, m.
     """
 
@@ -34,8 +36,14 @@ class Samples(NamedTuple):
     u: np.ndarray
     segment: np.ndarray
     xy: np.ndarray
-    tree: cKDTree
     max_spacing: float
+
+    @functools.cached_property
+    def tree(self) -> cKDTree:
+        """scipy's KD-tree on :attr:`xy`, built when a search first needs it (scipy is imported then)."""
+        from scipy.spatial import cKDTree
+
+        return cKDTree(self.xy)
 
 
 class Curve(Protocol):

@@ -8,11 +8,21 @@ derivative to be continuous, i.e. a C^3 curve; degree 4 is the thesis's choice.
 
 from __future__ import annotations
 
-import numpy as np
-from scipy.interpolate import BSpline, make_interp_spline, make_lsq_spline, make_splprep
+import contextlib
+import functools
+import sys
+from typing import TYPE_CHECKING
 
-from paths.polynomial import PolynomialPath, from_bspline
+import numpy as np
+
+from paths import polynomial
+from paths.polynomial import PolynomialPath, polynomial_pieces
 from paths.validation import validate_waypoints
+from tflsim.atomic import atomic_output
+from tflsim.cache import cache_folder, digest, sources, versions
+
+if TYPE_CHECKING:  # scipy is imported where it is used, not by every path
+    from scipy.interpolate import BSpline
 
 
 def chord_parameter(points: np.ndarray) -> np.ndarray:
@@ -49,6 +59,40 @@ def spline_through(
     points = validate_waypoints(points, closed=closed, name=name)
     if degree not in (4, 5):
         raise ValueError(f"spline degree must be 4 or 5 (C^3 or C^4), got {degree!r}")
+    if knots is None and not smoothing > 0 and degree % 2 == 0:
+        raise ValueError("an interpolating spline needs an odd degree; use degree=5, or knots=/smoothing=")
+    # The fit is kept in the cache (tflsim.cache): a named path is not fitted again by each run.
+    options = repr((points.shape, closed, degree, knots, float(smoothing)))
+    key = digest(points.tobytes(), options, sources(sys.modules[__name__], polynomial), _fit_versions())
+    entry = cache_folder("fits") / f"spline_{key}.npz"
+    try:
+        with np.load(entry, allow_pickle=False) as saved:
+            kept = {key: saved[key] for key in ("breaks", "coefficients", "tube_radius")}
+        return PolynomialPath(
+            kept["breaks"], kept["coefficients"], closed=closed, name=name, tube_radius=kept["tube_radius"]
+        )
+    except (OSError, ValueError, KeyError):  # not kept yet (or unreadable): fit, then keep it
+        pass
+    breaks, coefficients = _fit(points, closed=closed, degree=degree, knots=knots, smoothing=smoothing)
+    path = PolynomialPath(breaks, coefficients, closed=closed, name=name)
+    with contextlib.suppress(OSError), atomic_output(entry) as temporary, open(temporary, "wb") as file:
+        np.savez(file, breaks=breaks, coefficients=coefficients, tube_radius=path.tube_radius)
+    return path
+
+
+@functools.cache
+def _fit_versions() -> str:
+    """The libraries a fit's numbers depend on."""
+    return versions("numpy", "scipy")
+
+
+def _fit(
+    points: np.ndarray, *, closed: bool, degree: int, knots: int | None, smoothing: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The fit of :func:`spline_through` as piecewise-polynomial breaks (m + 1,) and coefficients
+    (m, degree + 1, 2), highest power first."""
+    from scipy.interpolate import make_interp_spline, make_splprep
+
     loop = np.vstack([points, points[:1]]) if closed else points
     u = chord_parameter(loop)
     if knots is not None:
@@ -66,16 +110,16 @@ def spline_through(
             bc_type="periodic" if closed else None,
         )
     else:
-        if degree % 2 == 0:
-            raise ValueError("an interpolating spline needs an odd degree; use degree=5, or knots=/smoothing=")
         # Open ends: zero 3rd and 4th derivatives (the quintic analogue of a natural spline).
         ends = None if closed else ([(3, np.zeros(2)), (4, np.zeros(2))],) * 2
         spline = make_interp_spline(u, loop, k=degree, bc_type="periodic" if closed else ends)
-    return from_bspline(spline, closed=closed, name=name, start=float(u[0]), stop=float(u[-1]))
+    return polynomial_pieces(spline, start=float(u[0]), stop=float(u[-1]))
 
 
 def _lsq(u: np.ndarray, points: np.ndarray, *, knots: int, degree: int, closed: bool) -> BSpline:
     """Least-squares spline with ``knots`` evenly spaced distinct knots in ``u``."""
+    from scipy.interpolate import BSpline, make_lsq_spline
+
     k = degree
     span = u[-1] - u[0]
     if closed:

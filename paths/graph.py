@@ -11,7 +11,6 @@ dropping the offset ``a_0^i``).
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import make_lsq_spline
 
 from paths.implicit import graph_jet
 from paths.polynomial import PolynomialPath, from_bspline
@@ -52,6 +51,8 @@ class GraphSpline(PolynomialPath):
 
         ``y1`` must increase (the path must be a graph over ``y1``).
         """
+        from scipy.interpolate import make_lsq_spline
+
         y1, y2 = np.asarray(y1, dtype=float), np.asarray(y2, dtype=float)
         if not np.all(np.diff(y1) > 0):
             raise ValueError(f"graph spline {name!r}: y1 must increase along the data (the path must be a graph)")

@@ -18,7 +18,6 @@ import functools
 import math
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from paths import projection as _projection
 from paths.arc_length import ArcLength
@@ -170,7 +169,7 @@ class Path(ArcLength):
         u, seg = self.u_of_s(s)
         xy = self._derivs(u, seg, 0)[..., 0, :]
         spacing = float(np.hypot(*np.diff(xy, axis=0).T).max())
-        return Samples(s, u, seg, xy, cKDTree(xy), spacing)
+        return Samples(s, u, seg, xy, spacing)
 
     @functools.cached_property
     def tube_radius(self) -> float:
@@ -181,7 +180,8 @@ class Path(ArcLength):
         latter from the samples, less their spacing to stay on the safe side.
         """
         radius = 1.0 / max(self.max_curvature, 1e-12)
-        s, _, _, xy, tree, gap = self.samples  # gap: the largest sample spacing
+        samples = self.samples
+        s, xy, tree, gap = samples.s, samples.xy, samples.tree, samples.max_spacing  # gap: the largest spacing
         extent = float(np.hypot(*np.ptp(xy, axis=0)))
         pairs = tree.query_pairs(min(2.0 * radius, extent), output_type="ndarray")
         if len(pairs) == 0:

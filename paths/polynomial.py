@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy.interpolate import BSpline, PPoly
 
 from paths.arc_length import FEW_VALUES
 from paths.path import Path
+
+if TYPE_CHECKING:  # scipy is imported where it is used, not by every path
+    from scipy.interpolate import BSpline
 
 
 class PolynomialPath(Path):
@@ -18,9 +22,19 @@ class PolynomialPath(Path):
         power first, in the local variable ``u - breaks[i]`` (scipy ``PPoly`` order).
       closed: whether the curve is a loop (``r`` at the last break equals ``r`` at the first).
       name: label.
+      tube_radius: m, when it is already known (a fit kept in the cache); otherwise it is
+        computed from the samples when first asked for (:attr:`Path.tube_radius`).
     """
 
-    def __init__(self, breaks: np.ndarray, coefficients: np.ndarray, *, closed: bool, name: str) -> None:
+    def __init__(
+        self,
+        breaks: np.ndarray,
+        coefficients: np.ndarray,
+        *,
+        closed: bool,
+        name: str,
+        tube_radius: float | None = None,
+    ) -> None:
         coefficients = np.asarray(coefficients, dtype=float)
         if coefficients.ndim != 3 or coefficients.shape[0] != len(breaks) - 1 or coefficients.shape[2] != 2:
             raise ValueError("coefficients must have shape (segments, degree + 1, 2)")
@@ -38,6 +52,8 @@ class PolynomialPath(Path):
         self._powers = powers[:-1].tolist()
         self.coefficients = coefficients
         super().__init__(breaks=breaks, closed=closed, name=name)
+        if tube_radius is not None:  # known (a fit kept in the cache): not searched for again
+            self.__dict__["tube_radius"] = float(tube_radius)
 
     def _derivs(self, u: np.ndarray, segment: np.ndarray, order: int) -> np.ndarray:
         u = np.asarray(u, dtype=float)
@@ -115,12 +131,21 @@ class PolynomialPath(Path):
 
 def from_bspline(spline: BSpline, *, closed: bool, name: str, start: float, stop: float) -> PolynomialPath:
     """A :class:`PolynomialPath` from a 2-D scipy ``BSpline`` restricted to ``[start, stop]``."""
+    breaks, coefficients = polynomial_pieces(spline, start=start, stop=stop)
+    return PolynomialPath(breaks, coefficients, closed=closed, name=name)
+
+
+def polynomial_pieces(spline: BSpline, *, start: float, stop: float) -> tuple[np.ndarray, np.ndarray]:
+    """A 2-D scipy ``BSpline`` restricted to ``[start, stop]`` as piecewise polynomials: breaks
+    (m + 1,) and coefficients (m, degree + 1, 2), highest power first (:class:`PolynomialPath`'s)."""
+    from scipy.interpolate import BSpline, PPoly
+
     pieces = [PPoly.from_spline(BSpline(spline.t, spline.c[:, j], spline.k)) for j in range(2)]
     x = pieces[0].x
     keep = (x[:-1] >= start - 1e-12) & (x[1:] <= stop + 1e-12) & (np.diff(x) > 1e-12 * max(1.0, stop - start))
     breaks = np.append(x[:-1][keep], x[1:][keep][-1])
     coefficients = np.stack([p.c[:, keep].T for p in pieces], axis=-1)
-    return PolynomialPath(breaks, coefficients, closed=closed, name=name)
+    return breaks, coefficients
 
 
 def line(start: tuple[float, float], heading: float, length: float, *, name: str = "line") -> PolynomialPath:

@@ -15,7 +15,6 @@ import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 if TYPE_CHECKING:
     from paths.curve import Curve
@@ -347,6 +346,8 @@ def _path_eval2_at(path: Curve, v: float) -> tuple[float, float, float, float, f
 def bracketed_minimum(path: Curve, y1: float, y2: float, lo: float, hi: float, u: float) -> tuple[float, float]:
     """Minimum of |r(u) - y|^2 on [lo, hi] around the sample ``u`` (:func:`bracketed_steps`, and
     scipy's bounded search where the slope shows no side). Returns (u, squared distance)."""
+    from scipy.optimize import minimize_scalar
+
     u, dist2, lo, hi, settled = bracketed_steps(_path_eval2_at, path, y1, y2, lo, hi, u)
     if settled:
         return u, dist2

@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 #: Most search samples (:attr:`paths.path.Path.samples`) a checked path may need: a hundred times
 #: those of the longest named path. Beyond it the samples and the self-intersection check take
@@ -79,7 +78,10 @@ def find_self_intersection(path) -> tuple[float, float] | None:
     Tests the segments of the path's search polyline (spacing at most a tenth of
     the smallest radius of curvature) that are near each other but not neighbours.
     """
-    s, _, _, xy, _, gap = path.samples
+    from scipy.spatial import cKDTree
+
+    samples = path.samples
+    s, xy, gap = samples.s, samples.xy, samples.max_spacing
     if path.closed:
         seg_a, seg_b = xy, np.roll(xy, -1, axis=0)
         s_b = np.append(s[1:], path.length)

@@ -5,6 +5,7 @@ rows kept and its earlier results intact."""
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -112,25 +113,32 @@ LONG_RUN = ["run", "unicycle", "circle", "--backend", "ode", "--loop", "python",
 
 @pytest.mark.parametrize("number", SIGNALS, ids=["SIGINT", "SIGTERM"])
 def test_a_signal_while_the_modules_load_exits_quietly(tmp_path, number):
-    # Python reports each import as it ends: a controllers module done means the command line
-    # is still loading its modules.
+    # Python reports each import as it ends: the controllers package done means the command is
+    # still loading what it runs.
     child = Child([*LONG_RUN, "--out", "big.rrd"], tmp_path, env={"PYTHONPROFILEIMPORTTIME": "1"})
-    child.wait_for(lambda: "| controllers." in child.stderr, what="the controllers loading")
+    child.wait_for(lambda: "| controllers\n" in child.stderr, what="the controllers loading")
     assert_quiet_interrupt(child, child.stop(number))
     assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("number", SIGNALS, ids=["SIGINT", "SIGTERM"])
-def test_a_signal_while_the_package_itself_loads_exits_quietly(tmp_path, number):
-    # sympy done loading: the tflsim package's own import (its vehicle models) is still under way,
-    # before the command line's main runs.
+def test_a_signal_as_the_package_itself_is_loaded_exits_quietly(tmp_path, number):
+    # The tflsim package imported, its command line's modules next: the signal lands before
+    # main takes over or just after; either way one line and exit 130.
     if not SCRIPT.exists():
         pytest.skip("CONSOLE-SCRIPT TEST NOT RUN: no tflsim script beside this Python (pip install .)")
     child = Child([*LONG_RUN, "--out", "big.rrd"], tmp_path, env={"PYTHONPROFILEIMPORTTIME": "1"})
-    child.wait_for(lambda: "sympy.core\n" in child.stderr, what="sympy's core")
-    assert "tflsim.cli.command_line\n" not in child.stderr  # still inside the package's own import
+    child.wait_for(lambda: re.search(r"\|\s+tflsim\n", child.stderr), what="the tflsim package")
     assert_quiet_interrupt(child, child.stop(number))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_signal_before_main_takes_over_exits_quietly(tmp_path):
+    """The package's start-up handler itself, with no command line after it to take over."""
+    code = "import sys; sys.argv[0] = 'tflsim'; import tflsim, os, signal; os.kill(os.getpid(), signal.SIGINT)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, preexec_fn=_default_sigint)
+    assert done.returncode == 130 and "Traceback" not in done.stderr, done.stderr
+    assert "interrupted while starting" in done.stderr
 
 
 @pytest.mark.parametrize("number", SIGNALS, ids=["SIGINT", "SIGTERM"])

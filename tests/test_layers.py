@@ -14,21 +14,23 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("paths", "models", "controllers", "tflsim")
 
 #: Each layer may import its own and the layers below it. Layers of one rank are siblings: neither
-#: imports the other. ``tflsim`` itself (its ``__init__``: version, headless GL, env registration by
-#: name) and ``tflsim.atomic`` (atomic files, strict JSON) serve every layer.
+#: imports the other. Below them all, ``tflsim.atomic`` (atomic files, strict JSON) and above it
+#: ``tflsim.cache`` (the cache of derived things) serve every layer; ``tflsim`` itself (its
+#: ``__init__``: version, headless GL, env registration by name) is no layer.
 LAYERS = {
-    "paths": 0,
-    "models": 0,
     "tflsim.atomic": 0,
-    "controllers": 1,
-    "tflsim.sim": 2,
-    "tflsim.kernels": 3,
-    "tflsim.recording": 3,
-    "tflsim.runs": 4,
-    "tflsim.envs": 5,
-    "tflsim.bench": 5,
-    "tflsim.reproduce": 5,
-    "tflsim.cli": 6,
+    "tflsim.cache": 1,
+    "paths": 2,
+    "models": 2,
+    "controllers": 3,
+    "tflsim.sim": 4,
+    "tflsim.kernels": 5,
+    "tflsim.recording": 5,
+    "tflsim.runs": 6,
+    "tflsim.envs": 7,
+    "tflsim.bench": 7,
+    "tflsim.reproduce": 7,
+    "tflsim.cli": 8,
 }
 
 

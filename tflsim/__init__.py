@@ -44,34 +44,29 @@ def _register_envs() -> None:
 
 
 def _started_by_the_command_line() -> bool:
-    """Whether the ``tflsim`` console script is importing this package (its ``main`` not yet running)."""
+    """Whether the ``tflsim`` console script is importing this package: it never makes a gym env,
+    so it does not pay for gymnasium's import."""
     return bool(sys.argv) and os.path.basename(sys.argv[0]) == "tflsim"
 
 
-def _register_envs_quietly_interruptible() -> None:
-    """:func:`_register_envs`, which imports gymnasium and the vehicle models (most of the package's
-    import time). The console script imports this package before :func:`tflsim.cli.command_line.main` handles
-    interrupts: there a Ctrl-C or SIGTERM meanwhile ends it as main would (one line, exit 130,
-    nothing written), not with a traceback of the import it cut. A library import is left alone."""
-    if not _started_by_the_command_line():
-        _register_envs()
-        return
+def _quiet_until_main() -> None:
+    """Under the console script, a Ctrl-C or SIGTERM before :func:`tflsim.cli.command_line.main`
+    takes over (while its modules load) ends the command as main would: one line, exit 130."""
     import signal
 
-    def interrupt(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        _register_envs()
-    except KeyboardInterrupt:
+    def stop(signum: int, frame: object) -> None:
         print("tflsim: interrupted while starting; nothing was written", file=sys.stderr)
-        raise SystemExit(130) from None
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+        raise SystemExit(130)
+
+    for name in ("SIGINT", "SIGTERM"):
+        if signal.getsignal(getattr(signal, name)) in (signal.default_int_handler, signal.SIG_DFL):
+            signal.signal(getattr(signal, name), stop)
 
 
-_register_envs_quietly_interruptible()
+if _started_by_the_command_line():
+    _quiet_until_main()
+else:
+    _register_envs()
 
 
 #: Modules by their names before tflsim's sub-packages: importable for one release, with a

@@ -40,6 +40,9 @@ COMMANDS = {
     "model": "model",
 }
 
+#: The commands that step or build MuJoCo models: only these load MuJoCo to take over its warnings.
+PHYSICS_COMMANDS = frozenset({"run", "bench", "reproduce", "model"})
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``tflsim`` argument parser, every command's (they import the vehicle registry, for the help)."""
@@ -58,15 +61,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 @contextlib.contextmanager
 def _terminate_as_interrupt() -> Iterator[None]:
-    """Turn SIGTERM and SIGHUP into KeyboardInterrupt meanwhile, so cleanup runs as on Ctrl-C
-    (only in the main thread, where Python runs signal handlers)."""
+    """Turn SIGINT, SIGTERM and SIGHUP into KeyboardInterrupt meanwhile, so cleanup runs as on
+    Ctrl-C (only in the main thread, where Python runs signal handlers). SIGINT is taken back from
+    the package's start-up handler (:func:`tflsim._quiet_until_main`), unless it is ignored."""
     import signal
     import threading
 
     def interrupt(signum: int, frame: object) -> None:
         raise KeyboardInterrupt
 
-    numbers = [getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name)]
+    names = ["SIGTERM", "SIGHUP"] + ([] if signal.getsignal(signal.SIGINT) is signal.SIG_IGN else ["SIGINT"])
+    numbers = [getattr(signal, name) for name in names if hasattr(signal, name)]
     if threading.current_thread() is not threading.main_thread():
         numbers = []
     previous = {s: signal.signal(s, interrupt) for s in numbers}
@@ -77,6 +82,19 @@ def _terminate_as_interrupt() -> Iterator[None]:
             signal.signal(s, handler)
 
 
+def _print_notices() -> None:
+    """Print tflsim's notices (INFO and up: a vehicle's first use compiling, MuJoCo's warnings) on
+    standard error as one line each, unless the process has configured logging itself."""
+    import logging
+
+    logger = logging.getLogger("tflsim")
+    if not logger.handlers and not logging.getLogger().handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("tflsim: %(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``tflsim`` console script; returns the exit code (see :data:`EXIT_CODES`).
 
@@ -84,6 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     files, worker processes, the rows kept) runs whichever way it is stopped.
     """
     command = "run"
+    _print_notices()
     try:
         with _terminate_as_interrupt():
             argv = list(sys.argv[1:] if argv is None else argv)
@@ -99,22 +118,21 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _dispatch(argv: list[str]) -> int:
     """Parse ``argv`` and run the command, mapping errors to one line and an exit code."""
-    from controllers.registry import UnknownControllerError
-    from models import ParameterError
-    from paths import PathError
     from tflsim.cli.options import UsageError
-    from tflsim.kernels.mujoco_c import route_warnings
-    from tflsim.sim.scenarios import ScenarioError
 
-    route_warnings()  # MuJoCo's own handler prints into stdout and writes MUJOCO_LOG.TXT here
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as stop:  # argparse's own exit: --help or --version (0), a usage error (2)
         return stop.code if isinstance(stop.code, int) else 2
+    if args.command in PHYSICS_COMMANDS:
+        from tflsim.kernels.mujoco_c import route_warnings
+
+        route_warnings()  # MuJoCo's own handler prints into stdout and writes MUJOCO_LOG.TXT here
     try:
         return args.func(args)
-    except (UsageError, ParameterError, PathError, UnknownControllerError, ScenarioError, ValueError) as error:
-        # ValueError: a value the library refuses (Python's convention), e.g. a start outside the tube.
+    except (UsageError, ValueError) as error:
+        # ValueError: a value the library refuses (Python's convention), e.g. a start outside the
+        # tube; tflsim's own errors for unknown names and bad parameters or paths are ValueErrors.
         print(f"tflsim: error: {error}", file=sys.stderr)
         return 2
     except (OSError, RuntimeError) as error:

@@ -15,8 +15,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def list_command(args: argparse.Namespace) -> int:
     """Print the list asked for."""
-    from models import VEHICLES
-    from paths import NAMED
     from tflsim.atomic import dumps_strict
 
     if args.what == "controllers":
@@ -30,6 +28,8 @@ def list_command(args: argparse.Namespace) -> int:
                 print(f"{row['name']:14s} {row['summary']}")
         return 0
     if args.what == "paths":
+        from paths import NAMED
+
         named = [path.describe(name) for name, path in NAMED.items()]
         if args.json:
             print(dumps_strict(named, indent=2))
@@ -38,6 +38,8 @@ def list_command(args: argparse.Namespace) -> int:
             options = ", ".join(f"{k}={v:g}" for k, v in row["options"].items())
             print(f"{row['name']:15s} {row['description']}" + (f"\n{'':15s} options: {options}" if options else ""))
         return 0
+    from models import VEHICLES
+
     rows = [spec.describe() for spec in VEHICLES.values()]
     if args.json:
         print(dumps_strict(rows, indent=2))

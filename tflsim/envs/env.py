@@ -146,7 +146,7 @@ class PathFollowingEnv(gym.Env):
         # float64: an action is applied exactly as given (a controller acting through the env
         # reproduces tflsim run bit for bit).
         self.action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
-        size = 3 + len(self.task.lookahead) + (self._transverse.law.relative_degree if self._transverse else 0)
+        size = 3 + len(self.task.lookahead) + (self._transverse.relative_degree if self._transverse else 0)
         size += self.vehicle.n if include_state else 0
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
         # The compiled step's row: the observation, the state twice, the output point (env_step.observe).
@@ -188,7 +188,7 @@ class PathFollowingEnv(gym.Env):
             return None
         return self.task.compiled(
             path_data=data,
-            observe_xi=self._transverse.law.relative_degree if self._transverse else 0,
+            observe_xi=self._transverse.relative_degree if self._transverse else 0,
             observe_state=self.include_state,
             max_slip_ratio=self.rollout.max_slip_ratio,
         )

@@ -25,7 +25,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from controllers.synthesis import abstract_law
+from controllers.numeric_law import numeric_law
 from paths import Path
 from paths import compiled as compiled_paths
 from paths.compiled import path_data
@@ -90,7 +90,7 @@ class PathFollowingVectorEnv(VectorEnv):
         self.num_envs = num_envs
         self.vehicle, self.path, self.control_period = self.task.vehicle, self.task.path, options.control_period
         relative_degree = self.vehicle.spec.approximate_relative_degree
-        r = abstract_law(self.vehicle.spec, relative_degree)[0].relative_degree
+        r = numeric_law(self.vehicle.spec, relative_degree).relative_degree
         self._physics = dataclasses.replace(options.physics, actuation="joint")
         self._task = self.task.compiled(path_data=path_data(self.path), observe_xi=r, observe_state=False, info=False)
         limit = self.vehicle.input_limit

@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from controllers.gains import check_hurwitz
-from controllers.synthesis import abstract_law
+from controllers.numeric_law import numeric_law
 from controllers.tfl import thesis_gains
 from models import PhysicsOptions, Vehicle, VehiclePhysics
 from models.fleet import Fleet
@@ -26,7 +26,7 @@ from paths.compiled import path_data
 from paths.projection import cold_project
 from tflsim.kernels import closed_loop as loop
 from tflsim.kernels.packing import as_kind, pack
-from tflsim.kernels.source import generated
+from tflsim.kernels.source import announce_compile, generated
 from tflsim.sim import rules
 
 
@@ -171,9 +171,9 @@ class CompiledRun:
         self.laps = laps
         self.lap_target = laps * path.length if path.closed and laps is not None else -1.0
         count = len(x0)
-        self.run = generated(vehicle.spec, relative_degree).run_packed
-        law_info = abstract_law(vehicle.spec, relative_degree)[0]
-        self.r = law_info.relative_degree
+        self._module = generated(vehicle.spec, relative_degree)
+        self.run = self._module.run_packed
+        self.r = numeric_law(vehicle.spec, relative_degree).relative_degree
         self.width = 12 + vehicle.n + self.r  # RowLog's columns, then the foot's unit tangent
         gains = np.array(check_hurwitz(thesis_gains(self.r) if gains is None else gains, relative_degree=self.r))
         lower, upper = vehicle.state_bounds()
@@ -239,6 +239,7 @@ class CompiledRun:
 
     def compile(self) -> None:
         """Compile (or load from the cache) outside any timing: a call that runs no step."""
+        announce_compile(self._module, "run_packed", what=f"the {self.vehicle.name}'s closed loop")
         self._call(self.k_end + 1, self.k_end + 1, np.zeros((1, len(self.status), self.width)), 0)
 
     def _call(self, k0: int, k_stop: int, rows: np.ndarray, slot0: int) -> int:

@@ -75,14 +75,13 @@ def simulate_compiled(
         plant = fleet_plant(vehicle, x0[None], physics)
     else:
         plant = site_plant(vehicle, x0, physics)
-    law = controller.law
     run = CompiledRun(
         vehicle,
         path,
         x0[None],
         plant,
         gains=controller.gains,
-        relative_degree=law.relative_degree if law.approximate else None,
+        relative_degree=controller.relative_degree if controller.approximate else None,
         tolerance=controller.singular_tolerance,
         period=period,
         substeps=rules.physics_steps(period, physics.timestep),

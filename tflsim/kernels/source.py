@@ -16,23 +16,21 @@ process loads it instead of compiling again.
 from __future__ import annotations
 
 import functools
-import hashlib
 import importlib.util
 import inspect
-import os
+import logging
 import sys
-import tempfile
 from pathlib import Path
 
 import numba
 import numba.core.options
 
-from controllers.synthesis import abstract_law
-from models.codegen import scalar_source
+from controllers.numeric_law import law_digest
 from models.spec import VehicleSpec
 from paths import compiled as paths_compiled
 from paths import projection
 from tflsim.atomic import write_text_atomic
+from tflsim.cache import cache_folder, digest, sources, versions
 from tflsim.kernels import closed_loop, env_step, packing
 from tflsim.kernels.packing import unpack_source
 from tflsim.sim import rules
@@ -50,23 +48,6 @@ _LOOP_JIT = "@numba.njit(nogil=True, cache=True{})\n".format(
 _INLINE_JIT = '@numba.njit(nogil=True, cache=True, inline="always")\n'
 
 
-def cache_folder() -> Path:
-    """Where generated loops and their machine code live: ``$TFLSIM_CACHE_DIR``, else the user's
-    cache folder (``$XDG_CACHE_HOME/tflsim`` or ``~/.cache/tflsim``), else a temporary folder."""
-    base = os.environ.get("TFLSIM_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "tflsim"
-    )
-    folder = Path(base) / "loops"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / ".write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError:
-        folder = Path(tempfile.mkdtemp(prefix="tflsim-loops-"))
-    return folder
-
-
 def _constants(module) -> list[str]:
     """The names of ``module``'s integer constants (codes, indices), which the generated module imports."""
     sizes = ("R", "JET", "JET_XI", "N", "K", "NPOS", "NRATE")  # the generated module's own
@@ -82,6 +63,9 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
       ValueError: a kernel's argument table disagrees with its signature
         (:func:`tflsim.kernels.packing.check_arguments`).
     """
+    from controllers.synthesis import abstract_law  # imports sympy: only to write a module not kept
+    from models.codegen import scalar_source
+
     law_info, _ = abstract_law(spec, relative_degree)
     sym = spec.symbolic()
     args = (list(sym.x), list(sym.params.values()))
@@ -146,18 +130,46 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
 def generated(spec: VehicleSpec, relative_degree: int | None = None):
     """The generated module for ``spec`` (``run`` and ``env_step`` with their packing wrappers
     ``run_packed`` and ``env_step_packed``, and ``env_step_shards``), written once to the cache
-    folder, content-addressed, and imported."""
-    source = loop_source(spec, relative_degree)
-    # The key covers what the kernels inline from other files too: numba's cache would not notice them.
-    modules = (sys.modules[__name__], closed_loop, rules, env_step, packing, paths_compiled, projection)
-    inlined = "".join(inspect.getsource(m) for m in modules)
-    digest = hashlib.sha256((source + inlined + numba.__version__).encode()).hexdigest()[:16]
-    name = f"tflsim_loop_{spec.name}_{digest}"
-    file = cache_folder() / f"{name}.py"
+    folder and imported.
+
+    Its name holds a digest of everything its source is written from (the law's derivation, this
+    module, the templates and the helpers they inline, whose changes numba's cache would not
+    notice, and numba's version), so a kept one is imported without deriving anything (no sympy).
+    """
+    law = law_digest(spec, relative_degree)
+    modules = (
+        sys.modules[__name__],
+        closed_loop,
+        rules,
+        env_step,
+        packing,
+        paths_compiled,
+        projection,
+        "models.codegen",
+    )
+    if law is None:  # the twin's source is not in a file: the generated text itself is the key
+        source = loop_source(spec, relative_degree)
+        key = digest(source, sources(*modules), versions("numba"))
+    else:
+        source, key = None, digest(law, sources(*modules), versions("numba"))
+    name = f"tflsim_loop_{spec.name}_{key}"
+    file = cache_folder("loops") / f"{name}.py"
     if not file.exists():
-        write_text_atomic(file, source)
+        write_text_atomic(file, source if source is not None else loop_source(spec, relative_degree))
     module_spec = importlib.util.spec_from_file_location(name, file)
     module = importlib.util.module_from_spec(module_spec)
     sys.modules[name] = module
     module_spec.loader.exec_module(module)
     return module
+
+
+_LOG = logging.getLogger("tflsim.kernels")
+
+
+def announce_compile(module, function: str, *, what: str) -> None:
+    """Log (at INFO, on the ``tflsim.kernels`` logger; the command line prints it) that ``function``
+    of the generated ``module`` is compiled now, where numba's cache beside it has none of it:
+    a vehicle's first use waits for it."""
+    folder = Path(module.__file__).parent
+    if not any((folder / "__pycache__").glob(f"{module.__name__}.{function}-*.nbi")):
+        _LOG.info("compiling %s for its first use (kept in %s: later runs load it)", what, folder)

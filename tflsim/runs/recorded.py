@@ -3,8 +3,10 @@ describe it: what ``tflsim run`` does between parsing and printing."""
 
 from __future__ import annotations
 
+import importlib
 import os
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 from controllers import Controller
@@ -103,18 +105,23 @@ def run_and_record(
     )
     accumulator = MetricsAccumulator(tolerance=tolerance)
     writer = None
+    loading = None
+    if out:
+        # Importing rerun takes about as long as a lap of the compiled loop, which holds no GIL:
+        # it is imported on a thread meanwhile, and the writer made when the first rows arrive.
+        loading = ThreadPoolExecutor(1, thread_name_prefix="tflsim-import")
+        recording = loading.submit(importlib.import_module, "tflsim.recording.rrd")
 
     def take(chunk: Result) -> None:
+        nonlocal writer
         accumulator.add(chunk)
+        if out and writer is None:
+            writer = recording.result().RecordingWriter(path, out, vehicle=vehicle, properties=properties)
         if writer is not None:
             writer.add(chunk)
 
     rrd = None
     try:
-        if out:
-            from tflsim.recording.rrd import RecordingWriter  # imports rerun: only when recording
-
-            writer = RecordingWriter(path, out, vehicle=vehicle, properties=properties)
         result = simulate(
             vehicle,
             path,
@@ -125,10 +132,15 @@ def run_and_record(
             on_chunk=take,
             keep_rows=False,
         )
+        if out and writer is None:  # a run that ended before its first row is recorded too
+            writer = recording.result().RecordingWriter(path, out, vehicle=vehicle, properties=properties)
         if writer is not None:
             rrd = str(writer.close(result))
     except BaseException:
         if writer is not None:
             writer.abort()
         raise
+    finally:
+        if loading is not None:
+            loading.shutdown(wait=True)
     return RecordedRun(result, accumulator.finish(result), rrd, properties)

@@ -1,0 +1,229 @@
+"""What each command imports, and the cache that lets a run skip deriving: the fixed costs of a
+command cannot silently come back.
+
+The command-line checks run the installed ``tflsim`` console script itself under ``python -X
+importtime``, which lists every module the process imported."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+from hypothesis import given
+from hypothesis import strategies as st
+
+from controllers.numeric_law import numeric_law
+from controllers.synthesis import abstract_law
+from models import VEHICLES
+from models.state_map import linear_form
+from paths.fitting import spline_through
+from tflsim.cache import kept_function
+
+HEAVY = ("sympy", "scipy", "numba", "gymnasium")
+
+
+def imported_by(*argv: str, cache: Path | None = None, cwd: Path | None = None) -> set[str]:
+    """The top-level packages the ``tflsim`` console script imports for ``argv`` (it must succeed)."""
+    script = Path(sysconfig.get_path("scripts")) / "tflsim"
+    if not script.exists():
+        message = f"the tflsim console script is not installed beside this Python ({script})"
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
+    env = dict(os.environ)
+    if cache is not None:
+        env["TFLSIM_CACHE_DIR"] = str(cache)
+    done = subprocess.run(
+        [sys.executable, "-X", "importtime", str(script), *argv],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+        cwd=cwd,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    names = [line.rsplit("|", 1)[1].strip() for line in done.stderr.splitlines() if line.startswith("import time:")]
+    return {name.split(".")[0] for name in names[1:]}  # the first line is the header
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["list"], ["list", "--json"], ["--version"]])
+def test_help_and_list_import_no_heavy_library(argv):
+    assert sorted(imported_by(*argv) & {*HEAVY, "mujoco", "rerun"}) == []
+
+
+def test_the_vehicle_model_command_imports_no_heavy_library(tmp_path):
+    assert sorted(imported_by("model", "car", "--out", str(tmp_path / "car.xml")) & {*HEAVY, "rerun"}) == []
+
+
+def test_a_summary_of_a_recording_imports_only_rerun_of_the_heavy_libraries(tmp_path):
+    out = tmp_path / "car.rrd"
+    imported_by("run", "car", "circle:radius=20", "--duration", "0.2", "--loop", "python", "--out", str(out))
+    assert sorted(imported_by("play", str(out), "--summary") & {*HEAVY, "mujoco"}) == []
+
+
+def test_a_second_run_derives_nothing_and_a_run_without_recording_imports_no_rerun(tmp_path):
+    """The first run on a new cache fits the path (scipy) and derives the law and the twin's
+    functions (sympy); the second reads them all from the cache."""
+    argv = ("run", "car", "indy", "--duration", "0.05", "--loop", "python", "--out", "")
+    first = imported_by(*argv, cache=tmp_path)
+    assert {"sympy", "scipy"} <= first
+    second = imported_by(*argv, cache=tmp_path)
+    assert sorted(second & {*HEAVY, "rerun"}) == []
+
+
+@pytest.mark.parametrize("name", list(VEHICLES))
+def test_a_kept_law_computes_the_derived_numbers_bit_for_bit(name, tmp_path, monkeypatch):
+    monkeypatch.setenv("TFLSIM_CACHE_DIR", str(tmp_path))
+    spec = VEHICLES[name]
+    r = spec.approximate_relative_degree
+    numeric_law.cache_clear()
+    derived = numeric_law(spec, r)  # derived and kept
+    numeric_law.cache_clear()
+    kept = numeric_law(spec, r)  # read back
+    numeric_law.cache_clear()
+    assert list(tmp_path.joinpath("laws").glob(f"{name}_*.json"))
+    assert kept.evaluate is not derived.evaluate
+    law, _ = abstract_law(spec, r)
+    assert (kept.relative_degree, kept.approximate, kept.jet_length) == (
+        law.relative_degree,
+        law.approximate,
+        len(law.args[2]),
+    )
+    rng = np.random.default_rng(7)
+    params = [p.default for p in spec.parameters]
+    for _ in range(20):
+        x = rng.normal(size=len(spec.states)).tolist()
+        jet = rng.normal(size=kept.jet_length).tolist()
+        assert repr(kept.evaluate(x, params, jet)) == repr(derived.evaluate(x, params, jet))
+
+
+def test_a_kept_function_that_cannot_be_read_is_derived_again(tmp_path, monkeypatch):
+    monkeypatch.setenv("TFLSIM_CACHE_DIR", str(tmp_path))
+    x = sp.Symbol("x", real=True)
+    calls = []
+
+    def derive():
+        calls.append(1)
+        return sp.lambdify([x], sp.cos(x) + x**2, modules="math"), {"kind": "test"}
+
+    function, facts = kept_function("test", "entry", derive, modules="math")
+    again, facts_again = kept_function("test", "entry", derive, modules="math")
+    assert len(calls) == 1 and facts_again == facts == {"kind": "test"}
+    assert again(0.3) == function(0.3) == math.cos(0.3) + 0.09
+    (tmp_path / "test" / "entry.json").write_text('{"function": "f", "source": "def f(:')
+    rebuilt, _ = kept_function("test", "entry", derive, modules="math")
+    assert len(calls) == 2 and rebuilt(0.3) == function(0.3)
+
+
+def test_a_function_reading_more_than_its_arguments_and_math_is_not_kept(tmp_path, monkeypatch):
+    monkeypatch.setenv("TFLSIM_CACHE_DIR", str(tmp_path))
+    offset = [1.0]
+
+    def closure(value):
+        return value + offset[0]
+
+    def default(value, offset=2.0):
+        return value + offset
+
+    def inner(value):
+        return (lambda v: v * 2.0)(value)
+
+    for name, function in [("closure", closure), ("default", default), ("inner", inner), ("global", np.cos)]:
+        if name == "global":
+            function = eval("lambda value: np.cos(value)", {"np": np})  # reads a global that is not math's
+        kept, _ = kept_function("test", name, lambda f=function: (f, {}), modules="math")
+        assert kept is function
+        assert not (tmp_path / "test" / f"{name}.json").exists()
+
+
+def test_a_kept_fit_is_the_fitted_path(tmp_path, monkeypatch):
+    monkeypatch.setenv("TFLSIM_CACHE_DIR", str(tmp_path))
+    angle = np.linspace(0.0, 2.0 * np.pi, 40, endpoint=False)
+    points = np.stack([30.0 * np.cos(angle) + 3.0 * np.sin(3 * angle), 20.0 * np.sin(angle)], axis=1)
+    fitted = spline_through(points, closed=True, degree=4, knots=12, name="fitted")
+    (entry,) = (tmp_path / "fits").glob("*.npz")
+    kept = spline_through(points, closed=True, degree=4, knots=12, name="kept")
+    assert np.array_equal(kept.breaks, fitted.breaks) and np.array_equal(kept.coefficients, fitted.coefficients)
+    assert kept.tube_radius == fitted.tube_radius
+    assert kept.name == "kept"
+    entry.write_bytes(b"not a numpy file")
+    again = spline_through(points, closed=True, degree=4, knots=12, name="again")
+    assert np.array_equal(again.coefficients, fitted.coefficients)
+    other = spline_through(points * 1.5, closed=True, degree=4, knots=12)
+    assert not np.array_equal(other.coefficients, fitted.coefficients)
+
+
+def _sympy_form(expr: str, names: tuple[str, ...]) -> tuple[dict[str, float], float]:
+    symbols = [sp.Symbol(n) for n in names]
+    matrix, offset = sp.linear_eq_to_matrix([sp.sympify(expr)], symbols)
+    return {n: float(c) for n, c in zip(names, matrix)}, -float(offset[0])
+
+
+NAMES = ("x1", "x2", "x3", "x4")
+
+
+@st.composite
+def linear_expressions(draw, depth: int = 3) -> str:
+    if depth == 0 or draw(st.booleans()):
+        return draw(st.sampled_from([*NAMES, "2", "0.5", "3"]))
+    left, right = draw(linear_expressions(depth - 1)), draw(linear_expressions(depth - 1))
+    op = draw(st.sampled_from(["+", "-", "*", "/", "neg"]))
+    if op == "neg":
+        return f"-({left})"
+    if op == "*":
+        return f"{draw(st.sampled_from(['2', '0.25', '3']))}*({left})"
+    if op == "/":
+        return f"({left})/{draw(st.sampled_from(['2', '4', '5']))}"
+    return f"({left}) {op} ({right})"
+
+
+@given(linear_expressions())
+def test_the_joint_expressions_are_read_as_sympy_reads_them(expr):
+    terms, constant = linear_form(expr, NAMES)
+    expected_terms, expected_constant = _sympy_form(expr, NAMES)
+    assert terms == pytest.approx(expected_terms, rel=1e-15, abs=1e-15)
+    assert constant == pytest.approx(expected_constant, rel=1e-15, abs=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("expr", "message"),
+    [
+        ("x1*x2", "product of states"),
+        ("x1/x2", "division by a state"),
+        ("sin(x1)", "only numbers"),
+        ("x9 - x1", "'x9' is not a state"),
+        ("x1 +", "not an expression"),
+        ("x1/0", "division by zero"),
+        ("x1**2", "only numbers"),
+    ],
+)
+def test_a_joint_expression_that_is_not_linear_is_refused(expr, message):
+    with pytest.raises(ValueError, match=message):
+        linear_form(expr, NAMES)
+
+
+def test_the_registered_joint_tables_are_sympys():
+    for spec in VEHICLES.values():
+        names = tuple(spec.state_names)
+        for expr in spec.joint_positions.values():
+            assert linear_form(expr, names) == _sympy_form(expr, names)
+
+
+@pytest.mark.parametrize("first", ["models", "paths", "controllers", "tflsim.cache", "tflsim.atomic", "tflsim"])
+def test_each_package_imports_first_in_a_fresh_process(first):
+    """The tflsim package registers its envs by the vehicles' names, and the lower layers use its
+    cache: importing any of them first must not run into a partly imported module."""
+    done = subprocess.run(
+        [sys.executable, "-c", f"import {first}; import models, paths, controllers, tflsim"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
