@@ -7,7 +7,7 @@ each command also runs with that install, alternating with this one run by run, 
 gives both medians and their ratio. ``--fresh`` also times the first use on an empty cache (each
 vehicle's loop and env step compiled) once.
 
-    python benchmarks/startup.py [--repeats 7] [--baseline ../old/.venv/bin/python] [--fresh]
+    python benchmarks/startup.py [--repeats 7] [--baseline ../old/.venv/bin/python] [--fresh] [--only TEXT]
 """
 
 from __future__ import annotations
@@ -58,10 +58,13 @@ def wall_time(command: list[str], *, cwd: str, env: dict[str, str] | None = None
     return elapsed
 
 
-def warm_table(pythons: list[str], repeats: int, cwd: str) -> list[str]:
-    """One row a command: the median wall time with each install, alternating run by run."""
+def warm_table(pythons: list[str], repeats: int, cwd: str, only: list[str]) -> list[str]:
+    """One row a command (those whose label holds one of ``only``, if given): the median wall
+    time with each install, alternating run by run."""
     rows = []
     for what, goal, template in COMMANDS:
+        if only and not any(text in what for text in only):
+            continue
         commands = [command_for(template, python) for python in pythons]
         for command in commands:
             wall_time(command, cwd=cwd)  # warm-up: caches, page cache
@@ -98,6 +101,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--baseline", help="the Python of another tflsim install, timed beside this one")
     parser.add_argument("--fresh", action="store_true", help="also time the first use on an empty cache")
+    parser.add_argument("--only", action="append", default=[], help="the commands whose label holds this text")
     args = parser.parse_args()
     pythons = [sys.executable, *([args.baseline] if args.baseline else [])]
     print("## Fixed costs\n")
@@ -106,7 +110,7 @@ def main() -> None:
         header = "this tree" + (" | baseline" if args.baseline else "")
         print(f"| command | {header} | range (s) | {'baseline / this' if args.baseline else ''} | goal | |")
         print("|---|---|" + ("---|" if args.baseline else "") + "---|---|---|---|")
-        print("\n".join(warm_table(pythons, args.repeats, work)))
+        print("\n".join(warm_table(pythons, args.repeats, work, args.only)))
     if args.fresh:
         print()
         print("| first use | this tree | | | goal | |")

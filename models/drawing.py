@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 
 def scale_drawing(mjspec, factor: float) -> None:
     """Scale every body offset, geom and site of the vehicle by ``factor``, in place.
@@ -16,6 +14,8 @@ def scale_drawing(mjspec, factor: float) -> None:
       mjspec: an ``mujoco.MjSpec`` of one vehicle model.
       factor: new length / drawn length, > 0.
     """
+    import numpy as np
+
     if factor == 1.0:
         return
     for body in mjspec.bodies:

@@ -16,12 +16,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from models import parameters as model_parameters
 from models.parameters import Parameter, ParameterError, resolve_parameters
 
-if TYPE_CHECKING:  # sympy is imported where a model is derived, not to list or describe one
+if TYPE_CHECKING:  # numpy where a vehicle computes, sympy where a model is derived: not to list one
+    import numpy as np
     import sympy as sp
 
 
@@ -308,10 +307,14 @@ class Vehicle:
     def state_on_path(self, point: Sequence[float], tangent_angle: float, curvature: float) -> np.ndarray:
         """A state moving along a path at ``point`` (m) with direction ``tangent_angle`` (rad) and
         signed ``curvature`` (1/m) there; see :attr:`VehicleSpec.on_path`."""
+        import numpy as np
+
         return np.array(self.spec.on_path(self.params, (float(point[0]), float(point[1])), tangent_angle, curvature))
 
     def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) bounds of the valid state set, shape (n,) each."""
+        import numpy as np
+
         lower = np.full(self.n, -math.inf)
         upper = np.full(self.n, math.inf)
         for i, s in enumerate(self.spec.states):
@@ -334,6 +337,8 @@ class Vehicle:
         Returns:
           f(x), g(x) with shape (n,), and h(x) with shape (2,).
         """
+        import numpy as np
+
         f, g, h = _numeric(self.spec, "fgh", "numpy")(list(x), list(self.params.values()))
         return (
             np.asarray(f, dtype=float).reshape(-1),
@@ -351,6 +356,8 @@ class Vehicle:
         Returns:
           f(x), shape (k, n) (the motion at zero input), and h(x), shape (k, 2), metres.
         """
+        import numpy as np
+
         x = np.asarray(x, dtype=float)
         if x.ndim != 2 or x.shape[1] != self.n:
             raise ValueError(f"states must be (k, {self.n}): one row per state, got shape {x.shape}")
@@ -373,9 +380,13 @@ class Vehicle:
 
     def output_velocity(self, x: np.ndarray, u: float = 0.0) -> np.ndarray:
         """``dh/dx (f(x) + g(x) u)``: the output point's velocity, shape (2,), m/s."""
+        import numpy as np
+
         drift, gain = _numeric(self.spec, "output_velocity", "math")(list(x), list(self.params.values()))
         return np.array(drift, dtype=float) + u * np.array(gain, dtype=float)
 
     def output(self, x: np.ndarray) -> np.ndarray:
         """``y = h(x)``, shape (2,), metres."""
+        import numpy as np
+
         return np.array(_numeric(self.spec, "output", "math")(list(x), list(self.params.values())))

@@ -55,7 +55,7 @@ def imported_by(*argv: str, cache: Path | None = None, cwd: Path | None = None) 
 
 @pytest.mark.parametrize("argv", [["--help"], ["list"], ["list", "--json"], ["--version"]])
 def test_help_and_list_import_no_heavy_library(argv):
-    assert sorted(imported_by(*argv) & {*HEAVY, "mujoco", "rerun"}) == []
+    assert sorted(imported_by(*argv) & {*HEAVY, "mujoco", "rerun", "numpy"}) == []
 
 
 def test_the_vehicle_model_command_imports_no_heavy_library(tmp_path):

@@ -7,11 +7,10 @@ import contextlib
 import json
 import math
 import os
+import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-
-import numpy as np
 
 
 @contextlib.contextmanager
@@ -102,13 +101,14 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
 def json_ready(value: object) -> object:
     """``value`` with every non-finite float as None (strict JSON has no NaN or Infinity: a metric that
     does not apply is null), numpy scalars and arrays as numbers and lists, tuples as lists."""
-    if isinstance(value, (float, np.floating)):
+    np = sys.modules.get("numpy")  # where numpy is not imported, no value is one of its types
+    if isinstance(value, float) or (np is not None and isinstance(value, np.floating)):
         return float(value) if math.isfinite(value) else None
-    if isinstance(value, (bool, np.bool_)):
+    if np is not None and isinstance(value, np.bool_):
         return bool(value)
-    if isinstance(value, np.integer):
+    if np is not None and isinstance(value, np.integer):
         return int(value)
-    if isinstance(value, np.ndarray):
+    if np is not None and isinstance(value, np.ndarray):
         return json_ready(value.tolist())
     if isinstance(value, dict):
         return {k: json_ready(v) for k, v in value.items()}
