@@ -112,12 +112,16 @@ def run_and_record(
         loading = ThreadPoolExecutor(1, thread_name_prefix="tflsim-import")
         recording = loading.submit(importlib.import_module, "tflsim.recording.rrd")
 
-    def take(chunk: Result) -> None:
+    def opened_writer():
+        """The recording's writer, made the first time it is needed (None: no recording)."""
         nonlocal writer
-        accumulator.add(chunk)
         if out and writer is None:
             writer = recording.result().RecordingWriter(path, out, vehicle=vehicle, properties=properties)
-        if writer is not None:
+        return writer
+
+    def take(chunk: Result) -> None:
+        accumulator.add(chunk)
+        if opened_writer() is not None:
             writer.add(chunk)
 
     rrd = None
@@ -132,9 +136,7 @@ def run_and_record(
             on_chunk=take,
             keep_rows=False,
         )
-        if out and writer is None:  # a run that ended before its first row is recorded too
-            writer = recording.result().RecordingWriter(path, out, vehicle=vehicle, properties=properties)
-        if writer is not None:
+        if opened_writer() is not None:  # a run that ended before its first row is recorded too
             rrd = str(writer.close(result))
     except BaseException:
         if writer is not None:
