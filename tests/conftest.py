@@ -6,16 +6,19 @@ import subprocess
 import sys
 
 import pytest
-from hypothesis import settings
+from hypothesis import HealthCheck, settings
 
 # tflsim's own headless choice (OSMesa where its library is found, else EGL; a developer's
 # MUJOCO_GL wins), made before anything imports mujoco: the tests run what a user's import runs.
 import tflsim  # noqa: F401
 
-# CI runs the same examples every time (a failure there is reproducible); local runs explore.
-settings.register_profile("ci", derandomize=True)
-if os.environ.get("CI"):
-    settings.load_profile("ci")
+# Hypothesis's timing checks (a per-example deadline, the slow-generation health check) fail on a
+# busy two-core machine for reasons that are not the code's; speed is measured in benchmarks/.
+# A test that bounds its time on purpose sets its own deadline. CI runs the same examples every
+# time (a failure there is reproducible); local runs explore.
+settings.register_profile("untimed", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("ci", parent=settings.get_profile("untimed"), derandomize=True)
+settings.load_profile("ci" if os.environ.get("CI") else "untimed")
 
 _RENDER_PROBE = (
     "import tflsim, mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); mujoco.Renderer(m, 8, 8).render()"
