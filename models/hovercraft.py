@@ -51,7 +51,7 @@ def vessel_model(
     standard model of the thesis's reference [39] (Pettersen and Egeland); the
     thesis prints ``x4 x5`` in the surge and sway rows where the Coriolis terms
     are ``x5 x6`` and ``x4 x6``, and ``(m11/m22 - m22/m33) x4 x5`` for
-    ``(m11 - m22)/m33 x4 x5`` in the yaw row (see docs/discrepancies.md).
+    ``(m11 - m22)/m33 x4 x5`` in the yaw row (F14, F19 in docs/reproduction/discrepancies.md).
 
     Returns:
       x (6, 1) symbols, drift f (6, 1) and input matrix G (6, 3).

@@ -1,5 +1,5 @@
 """The Chapter 3 analysis reaches the thesis's conclusions for the four vehicles and Examples
-3.1.1, 3.5.1 and 3.5.2 (with the corrections recorded in docs/discrepancies.md)."""
+3.1.1, 3.5.1 and 3.5.2 (with the corrections recorded in docs/reproduction/discrepancies.md)."""
 
 import math
 

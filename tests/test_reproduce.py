@@ -29,7 +29,24 @@ def test_every_item_writes_its_figure_recordings_and_rows(reproduced):
     text = (out / "REPRODUCTION.md").read_text()
     for claim in summary["claims"]:
         assert f"| {claim['id']} |" in text
-        assert claim["verdict"] in ("reproduced", "differs")
+        assert claim["verdict"] in ("reproduced", "differs", "text")
+    counts = summary["counts"]
+    assert counts["claims"] == len(summary["claims"]) == counts["reproduced"] + counts["differs"] + counts["text"]
+    assert f"{counts['claims']} claims: {counts['reproduced']} reproduced, {counts['differs']} differ" in text
+
+
+def test_the_discrepancies_and_the_index_come_from_the_same_claims(reproduced):
+    out, summary = reproduced
+    discrepancies = (out / "discrepancies.md").read_text()
+    index = (out / "thesis-index.md").read_text()
+    verdicts = {c["id"]: c["verdict"] for c in summary["claims"]}
+    for claim, verdict in verdicts.items():
+        assert (f"| {claim} |" in discrepancies or f"| {claim} (text) |" in discrepancies) == (verdict != "reproduced")
+    for label in [f"({c}.{k})" for c, last in ((3, 18), (4, 21)) for k in range(1, last + 1)]:
+        assert f"| {label} |" in index, label
+    for statement in ("Theorem 3.1.1", "Theorem 3.1.4", "Corollary 3.3.5", "Lemma 4.3.1", "Remark 4.4.2"):
+        assert f"| {statement} |" in index
+    assert "| (4.13) | 1378 |" in index and "differs (F1)" in index
 
 
 def test_chapter_3_numbers(reproduced):
@@ -58,12 +75,31 @@ def test_chapter_4_numbers(reproduced):
 
 def test_verdicts_match_the_recorded_discrepancies(reproduced):
     verdicts = {c["id"]: c["verdict"] for c in reproduced[1]["claims"]}
-    differ = ("C3.0b", "C3.2", "C3.3", *(f"F{k}" for k in (1, *range(3, 19))))
+    differ = ("C3.0b", "C3.2", "C3.3", *(f"F{k}" for k in (1, *range(3, 18), 19)))
     for claim in differ:
         assert verdicts[claim] == "differs", claim
-    assert sum(v == "reproduced" for v in verdicts.values()) == len(verdicts) - len(differ)
+    assert verdicts["F18"] == "text"
+    assert sum(v == "reproduced" for v in verdicts.values()) == len(verdicts) - len(differ) - 1
 
 
 def test_unknown_items_are_refused(capsys, tmp_path):
     assert main(["reproduce", "--out", str(tmp_path), "--only", "trailr"]) == 2
     assert "did you mean 'trailer'" in capsys.readouterr().err
+
+
+def test_the_readme_and_the_committed_reproduction_give_the_commands_counts(reproduced):
+    """The README's figures and docs/reproduction/ are this command's output, not hand-kept copies."""
+    import pathlib
+    import re
+
+    counts = reproduced[1]["counts"]
+    root = pathlib.Path(__file__).resolve().parent.parent
+    expected = (
+        f"{counts['claims']} claims: {counts['reproduced']} reproduced, {counts['differs']} differ (each recomputed), "
+        f"{counts['text']} text only"
+    )
+    for name in ("REPRODUCTION.md", "discrepancies.md"):
+        assert expected in (root / "docs" / "reproduction" / name).read_text(), name
+    readme = (root / "README.md").read_text()
+    figures = re.findall(r"(\d+) claims: (\d+) reproduced, (\d+) differ, (\d+) text only", readme)
+    assert figures and set(figures) == {tuple(str(counts[k]) for k in ("claims", "reproduced", "differs", "text"))}

@@ -6,6 +6,7 @@ import sympy as sp
 
 from models import get_vehicle
 from models.hovercraft import vessel_model
+from tflsim.reproduce.printed import parse
 
 
 def bracket(f: sp.Matrix, g: sp.Matrix, x: sp.Matrix) -> sp.Matrix:
@@ -89,14 +90,18 @@ def test_hovercraft_reduction_from_vessel_model():
     assert sp.simplify((f + G * sp.Matrix([printed_u1, 0, 0]))[3] - k1 * (x4 - v)) == 0
 
 
-def test_printed_4_10_yaw_row_does_not_reduce_unless_m11_is_1():
-    """The printed yaw row (m11/m22 - m22/m33) x4 x5 leaves a drift (1 - m11) v^2 at m33 = 1."""
-    m, v = sp.symbols("m v", positive=True)
-    x4 = x5 = v
-    printed = (m / m - m / 1) * x4 * x5
-    assert sp.simplify(printed - (1 - m) * v**2) == 0
-    standard = (m - m) / 1 * x4 * x5
-    assert standard == 0
+def test_the_vessel_models_yaw_row_reduces_to_the_twins_4_11_for_any_mass():
+    """The project's vessel model at the thesis's reduction (m11 = m22 = m, m33 = 1, surge = sway = v)
+    leaves the twin's (4.11) yaw row for every m; the printed (4.10) yaw row leaves (1 - m) v^2."""
+    m, v, d11, d22, d33 = sp.symbols("m v d11 d22 d33", positive=True)
+    x, f, G = vessel_model(m, m, sp.Integer(1), d11, d22, d33)
+    hover, (*_, h4), p = twin("hovercraft")
+    reduction = {x[3]: v, x[4]: v}
+    reduced_yaw = (f[5] + G[5, 2] * sp.Symbol("u")).subs(reduction)
+    twin_yaw = (hover.f[3] + hover.g[3] * sp.Symbol("u")).subs({h4: x[5], p["m33"]: 1, p["d33"]: d33})
+    assert sp.simplify(reduced_yaw - twin_yaw) == 0
+    printed = parse("F14", {str(s): s for s in (*x, m, d33)} | {"m11": m, "m22": m, "m33": sp.Integer(1)})
+    assert sp.simplify(printed.subs(reduction) - f[5].subs(reduction) - (1 - m) * v**2) == 0
 
 
 def test_trailer_is_4_13_corrected():

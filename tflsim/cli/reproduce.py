@@ -28,7 +28,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def reproduce_command(args: argparse.Namespace) -> int:
     """Reproduce the items asked for and print what their claims came to."""
     from tflsim.atomic import dumps_strict
-    from tflsim.reproduce.items import UnknownItemError, reproduce, select
+    from tflsim.reproduce.items import UnknownItemError, counts, reproduce, select
 
     try:
         names = select(args.only)
@@ -44,14 +44,15 @@ def reproduce_command(args: argparse.Namespace) -> int:
                     "out": args.out,
                     "items": [i.name for i in items],
                     "numbers": {i.name: i.numbers for i in items},
+                    "counts": counts(claims),
                     "claims": [dataclasses.asdict(c) for c in claims],
                 }
             )
         )
     else:
-        differ = sum(c.verdict != "reproduced" for c in claims)
+        n = counts(claims)
         print(
-            f"{len(claims)} claims ({len(claims) - differ} reproduced, {differ} differ); wrote "
-            f"{args.out}/REPRODUCTION.md and {len(items)} figures"
+            f"{n['claims']} claims ({n['reproduced']} reproduced, {n['differs']} differ, {n['text']} text only); "
+            f"wrote {args.out}/REPRODUCTION.md, discrepancies.md, thesis-index.md and {len(items)} figures"
         )
     return 0

@@ -14,9 +14,8 @@ from scipy.integrate import solve_ivp
 from controllers.analysis import System, analyze
 from controllers.lie import bracket, lie_derivative
 from controllers.systems import example_3_1_1, example_3_5_1, example_3_5_2
-from tflsim.reproduce.claims import Claim, Reproduction, check
-
-K1, K2 = 6.0, 7.0  # Fig. 3.3
+from tflsim.reproduce.claims import Reproduction, printed_claim, same
+from tflsim.reproduce.printed import PRINTED, parse
 
 
 def _closed_loop(system: System, u: sp.Expr):
@@ -28,6 +27,9 @@ def example_3_1_1_phase_curves(*, reduced: bool = False) -> Reproduction:
     """Fig. 3.3: the transverse state (alpha, L_f alpha) of Example 3.1.1 under TFL, k1 = 6, k2 = 7."""
     system = example_3_1_1()
     x, f, g = system.x, system.f, system.g
+    k1, k2 = sp.symbols("k1 k2", positive=True)
+    names = {str(s): s for s in (*x, k1, k2)}
+    K1, K2 = (float(k) for k in parse("C3.4", names))  # Fig. 3.3's gains
     alpha = system.constraints[0]
     lf = sp.expand(lie_derivative(alpha, f, x))
     lg, lglf = sp.simplify(lie_derivative(alpha, g, x)), sp.simplify(lie_derivative(lf, g, x))
@@ -35,7 +37,7 @@ def example_3_1_1_phase_curves(*, reduced: bool = False) -> Reproduction:
     on_path = sp.simplify(lf.subs(x[1], (x[0] + 1) ** 2))  # L_f alpha restricted to alpha = 0
     gamma_star = sp.solve(on_path, x[2])
     u_tfl = (-lf2 - K1 * alpha - K2 * lf) / lglf
-    u_printed = -K1 * alpha - K2 * x[2]  # the thesis's (3.6) control with its Gamma* x3 = 2
+    u_printed = parse("C3.3", names).subs({k1: K1, k2: K2})
     starts = [(-1.0, 2.0, 0.0), (0.5, -1.0, 9.0), (1.0, 6.0, 3.0), (-2.0, 3.0, 8.0), (0.0, -2.0, 5.0)]
     horizon = 3.0 if reduced else 5.0
     times = np.linspace(0.0, horizon, 301)
@@ -49,7 +51,8 @@ def example_3_1_1_phase_curves(*, reduced: bool = False) -> Reproduction:
     printed = solve_ivp(_closed_loop(system, u_printed), (0.0, 20.0), starts[0], rtol=1e-10, atol=1e-12)
     printed_alpha = float(xi_fn(printed.y[:, -1])[0])
     decay = max(finals)
-    expected = float(np.exp(-1.0 * horizon) * 10)  # slowest root of s^2 + 7 s + 6 is -1
+    slowest = float(np.roots([1.0, K2, K1]).real.max())
+    expected = float(np.exp(slowest * horizon) * 10)
 
     def draw(figure: Figure) -> None:
         phase, series = figure.subplots(1, 2)
@@ -57,62 +60,53 @@ def example_3_1_1_phase_curves(*, reduced: bool = False) -> Reproduction:
             phase.plot(xi[0], xi[1], lw=1.2, label=f"x(0) = {start}")
             series.plot(times, xi[0], lw=1.2)
         phase.plot(0, 0, "k+", ms=12)
-        phase.set(xlabel="xi_1 = alpha", ylabel="xi_2 = L_f alpha", title="Example 3.1.1, k1 = 6, k2 = 7")
+        phase.set(xlabel="xi_1 = alpha", ylabel="xi_2 = L_f alpha", title=f"Example 3.1.1, k1 = {K1:g}, k2 = {K2:g}")
         phase.legend(fontsize=7)
         series.set(xlabel="t", ylabel="alpha", title="the path constraint alpha = x2 - (x1 + 1)^2 -> 0")
         for axes in (phase, series):
             axes.grid(alpha=0.3)
 
-    lf_h = [sp.simplify(lie_derivative(hi, f, x).subs(x[2], gamma_star[0])) for hi in (x[0], x[1])]
+    lf_h = sp.Matrix([sp.simplify(lie_derivative(hi, f, x).subs(x[2], gamma_star[0])) for hi in (x[0], x[1])])
+    degree = 1 if lg != 0 else 2 if lglf != 0 else None
     claims = [
-        Claim(
+        printed_claim(
             "C3.0",
-            "Example 3.1.1",
-            "L_f^2 alpha = 0 and L_g L_f alpha = 1",
             f"L_f^2 alpha = {sp.simplify(lf2)}, L_g L_f alpha = {lglf}",
-            check(sp.simplify(lf2) == 0 and lglf == 1),
+            same(parse("C3.0", names), sp.Matrix([lf2, lglf])),
             "sympy Lie derivatives",
         ),
-        Claim(
+        printed_claim(
             "C3.0b",
-            "Example 3.1.1, Assumption 3",
-            "L_f h = (3, 6 x1) on Gamma*",
             f"L_f h = ({lf_h[0]}, {lf_h[1]}) on Gamma* (x3 = {gamma_star[0]}); still bounded away from 0 by its "
             "first component 3",
-            check(sp.simplify(lf_h[1] - 6 * x[0]) == 0),
+            same(parse("C3.0b", names), lf_h),
             "sympy Lie derivatives on Gamma*",
         ),
-        Claim(
+        printed_claim(
             "C3.1",
-            "Example 3.1.1, eq. (3.6)",
-            "relative degree of alpha = x2 - (x1 + 1)^2 is 2",
-            f"L_g alpha = {lg}, L_g L_f alpha = {lglf}",
-            check(lg == 0 and lglf != 0),
+            f"L_g alpha = {lg}, L_g L_f alpha = {lglf}: relative degree {degree}",
+            same(parse("C3.1", names), degree or 0),
             "sympy Lie derivatives",
         ),
-        Claim(
+        printed_claim(
             "C3.2",
-            "Example 3.1.1",
-            "Gamma* = {x in Gamma : x3 - 2 = 0}",
             f"L_f alpha on Gamma = {on_path}, so Gamma* = {{x3 = {gamma_star[0]}}}",
-            check(gamma_star == [2]),
+            sorted(sp.solve(parse("C3.2", names), x[2])) == sorted(gamma_star),
             "zero-dynamics algorithm: L_f alpha restricted to alpha = 0",
         ),
-        Claim(
+        printed_claim(
             "C3.3",
-            "Example 3.1.1",
-            "u = -k1 alpha - k2 x3 stabilises Gamma*",
-            f"with that u the closed loop settles at alpha = {printed_alpha:.4f} (= -6 k2 / k1 = -7): off the path;"
-            " u = (-L_f^2 alpha - k1 alpha - k2 L_f alpha) / L_g L_f alpha does stabilise it",
-            check(abs(printed_alpha) < 1e-3),
+            f"with that u (k1 = {K1:g}, k2 = {K2:g}) the closed loop settles at alpha = {printed_alpha:.4f} "
+            f"(= -k2 x3* / k1 with x3* = {gamma_star[0]}): off the path; u = (-L_f^2 alpha - k1 alpha - k2 L_f "
+            "alpha) / L_g L_f alpha does stabilise it",
+            abs(printed_alpha) < 1e-3,
             "closed loop integrated 20 s (scipy, rtol 1e-10)",
         ),
-        Claim(
+        printed_claim(
             "C3.4",
-            "Fig. 3.3",
-            "phase curves of (xi_1, xi_2) converge to the origin (k1 = 6, k2 = 7)",
-            f"from 5 starts, |xi(T)| / |xi(0)| <= {decay:.2e} after T = {horizon:g} s (roots -1, -6)",
-            check(decay < expected),
+            f"from 5 starts, |xi(T)| / |xi(0)| <= {decay:.2e} after T = {horizon:g} s (roots of s^2 + {K2:g} s + "
+            f"{K1:g}: {', '.join(f'{r:g}' for r in np.roots([1.0, K2, K1]).real)})",
+            slowest < 0 and decay < expected,
             "closed loop integrated (scipy, rtol 1e-10)",
         ),
     ]
@@ -139,63 +133,57 @@ def _flow_invariant(system: System, coordinate: int, clock: int) -> sp.Expr:
     return sp.simplify(flow[z[coordinate]].subs(t, -x[clock]))
 
 
+def _relative_degree(alpha: sp.Expr, f: sp.Matrix, g: sp.Matrix, x: sp.Matrix) -> int | None:
+    """The first r with L_g L_f^(r-1) alpha not identically zero (``None`` if none up to n)."""
+    lie = alpha
+    for r in range(1, len(x) + 1):
+        if sp.simplify(lie_derivative(lie, g, x)) != 0:
+            return r
+        lie = lie_derivative(lie, f, x)
+    return None
+
+
 def examples_3_5(*, reduced: bool = False) -> Reproduction:
     """Examples 3.5.1 and 3.5.2: no uniform relative degree of the path constraint, yet solvable by
     Theorem 3.1.4; the alpha built from the flow of g has the claimed relative degree."""
     rows, numbers = [], {}
     points = 5 if reduced else 10
-    for tag, system, coordinate, degree in (("3.5.1", example_3_5_1(), 0, 2), ("3.5.2", example_3_5_2(), 3, 3)):
+    for tag, system, coordinate in (("3.5.1", example_3_5_1(), 0), ("3.5.2", example_3_5_2(), 3)):
         report = analyze(system, step=0.1, points=points, per_cube=20)
         x, f, g = system.x, system.f, system.g
         adfg = sp.simplify(bracket(f, g, x))
         ad2 = sp.simplify(bracket(f, adfg, x))
         g_adfg = sp.simplify(bracket(g, adfg, x))
+        fields = sp.Matrix.hstack(g, adfg) if system.n == 3 else sp.Matrix.hstack(g, adfg, ad2, g_adfg)
         rows.append(
-            Claim(
+            printed_claim(
                 f"C{tag}0",
-                f"Example {tag}",
-                "Gamma* = {x1 = x3 = 0}"
-                + (" with x4 = 0" if system.n == 4 else "")
-                + ", n* = 1; ad_f g = (x3 - 1) d/dx1"
-                + (", ad_f^2 g = (1 - x3) d/dx4, [g, ad_f g] = (2 - x3) d/dx1" if system.n == 4 else ""),
-                f"Gamma* rows {report.zero_dynamics_rows}, n* = {report.n_star}; ad_f g = {list(adfg)}"
+                f"Gamma* rows {report.zero_dynamics_rows}, n* = {report.n_star}; g = {list(g)}, ad_f g = {list(adfg)}"
                 + (f", ad_f^2 g = {list(ad2)}, [g, ad_f g] = {list(g_adfg)}" if system.n == 4 else ""),
-                check(
-                    report.n_star == 1
-                    and sp.simplify(adfg[0] - (x[2] - 1)) == 0
-                    and (
-                        system.n == 3
-                        or (sp.simplify(ad2[3] - (1 - x[2])) == 0 and sp.simplify(g_adfg[0] - (2 - x[2])) == 0)
-                    )
-                ),
+                report.n_star == 1 and same(parse(f"C{tag}0", {str(s): s for s in x}), fields),
                 "controllers.analysis.zero_dynamics, controllers.lie.bracket",
             )
         )
-        alpha = _flow_invariant(system, coordinate, 2)
-        lie, coefficients = alpha, []
-        for _ in range(degree):
-            coefficients.append(sp.simplify(lie_derivative(lie, g, x)))
-            lie = lie_derivative(lie, f, x)
-        found = next((k + 1 for k, c in enumerate(coefficients) if c != 0), None)
-        numbers[f"relative_degree_{tag}"] = float(found or 0)
+        names = {str(s): s for s in x}
+        printed_alpha, printed_degree = parse(f"C{tag}b", names)
+        constructed = _flow_invariant(system, coordinate, 2)
+        degrees = [_relative_degree(a, f, g, x) for a in (printed_alpha, constructed)]
+        numbers[f"relative_degree_{tag}"] = float(degrees[1] or 0)
         rows.append(
-            Claim(
+            printed_claim(
                 f"C{tag}a",
-                f"Example {tag}",
-                "solvable by Theorem 3.1.4 (transverse controllability, D involutive), not by Corollary 3.1.2",
                 f"n* = {report.n_star}, uniform relative degree: "
                 f"{report.relative_degree_uniform}; verdict: {report.verdict}",
-                check(report.verdict.startswith("solvable: Theorem 3.1.4")),
+                report.verdict.startswith(f"solvable: {PRINTED[f'C{tag}a'].expr}"),
                 "controllers.analysis.analyze",
             )
         )
         rows.append(
-            Claim(
+            printed_claim(
                 f"C{tag}b",
-                f"Example {tag}",
-                f"the alpha constructed from the flows has relative degree {degree}",
-                f"alpha = {alpha} (x{coordinate + 1} along g's flow to x3 = 0); L_g L_f^k alpha = {coefficients}",
-                check(found == degree),
+                f"the printed alpha has relative degree {degrees[0]}; alpha = {constructed} (x{coordinate + 1} along "
+                f"g's flow to x3 = 0, vanishing on Gamma* too) has relative degree {degrees[1]}",
+                same(printed_degree, degrees[0] or 0) and degrees[1] == degrees[0],
                 "sympy dsolve of z' = g(z), Lie derivatives",
             )
         )

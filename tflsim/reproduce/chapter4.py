@@ -9,17 +9,15 @@ from matplotlib.figure import Figure
 
 from controllers import make_controller
 from controllers.analysis import analyze, numeric_function, project_onto_zero_set, zero_dynamics
-from controllers.lie import lie_derivative
+from controllers.lie import jet_symbol, lie_derivative
 from controllers.registry import controller_defaults
 from controllers.synthesis import Y1, Y2, derive
 from controllers.systems import vehicle_system
 from models import get_vehicle
 from paths import get_path
-from tflsim.reproduce.claims import Claim, Reproduction, check
+from tflsim.reproduce.claims import Claim, Reproduction, check, printed_claim, same, same_zero_set
+from tflsim.reproduce.printed import PRINTED, parse
 from tflsim.runs.simulation import InitialCondition, SimulationOptions, simulate
-
-#: The trailer point printed in Section 4.4.2 (on Gamma* only with L = 10 m).
-TRAILER_X0 = (471.19040123, -0.060442363014, 0.78665447694, 0.78412668186)
 
 
 def _run(vehicle, path, *, duration, initial=InitialCondition(), controller="tfl", **options):
@@ -37,11 +35,14 @@ def unicycle_circle(*, reduced: bool = False) -> Reproduction:
     """Figs. 4.2 and 4.3: the unicycle (v = 1) on the unit circle, k1 = k2 = 1, from inside and outside."""
     unicycle, circle = get_vehicle("unicycle", v=1.0), get_path("circle:radius=1")
     sym = unicycle.symbolic()
-    x1, x2, x3 = sym.x
     law = derive(sym, gamma=Y1**2 + Y2**2 - 1)
     v = sym.params["v"]
-    lf2_ok = sp.simplify(law.drift - 2 * v**2) == 0
-    lglf_ok = sp.simplify(law.gain - 2 * v * (x2 * sp.cos(x3) - x1 * sp.sin(x3))) == 0
+    # The printed law (Section 4.1.1) is -L_f^2 alpha - ... over L_g L_f alpha: read both off it.
+    k1, k2 = sp.symbols("k1 k2", positive=True)
+    names = {str(s): s for s in (*sym.x, v, k1, k2)}
+    numerator, denominator = sp.fraction(parse("F3", names))
+    printed_lf2 = -numerator.subs({k1: 0, k2: 0})
+    lf2_ok, lglf_ok = same(printed_lf2, law.drift), same(denominator, law.gain)
     duration = 10.0 if reduced else 20.0
     starts = [(0.5, 0.0), (-0.6, 0.3), (0.0, 0.0)]  # (offset m, heading offset rad): inside (+), outside (-)
     runs = []
@@ -77,18 +78,20 @@ def unicycle_circle(*, reduced: bool = False) -> Reproduction:
         Claim(
             "C4.1",
             "Section 4.1.1",
-            "L_f^2 alpha = 2 v^2 for alpha = x1^2 + x2^2 - 1",
+            f"L_f^2 alpha = {printed_lf2} for alpha = x1^2 + x2^2 - 1 (the printed law's numerator)",
             f"L_f^2 alpha = {law.drift}",
             check(lf2_ok),
             "controllers.synthesis.derive",
+            PRINTED["F3"].line,
         ),
         Claim(
             "C4.2",
             "Section 4.1.1",
-            "L_g L_f alpha = 2 v (x2 cos x3 - x1 sin x3); relative degree 2",
+            f"L_g L_f alpha = {denominator} (the printed law's denominator); relative degree 2",
             f"L_g L_f alpha = {law.gain}; r = {law.relative_degree}",
             check(lglf_ok and law.relative_degree == 2),
             "controllers.synthesis.derive",
+            PRINTED["F3"].line,
         ),
         Claim(
             "C4.3",
@@ -127,6 +130,22 @@ def _track_figure(title: str, runs):
     return draw
 
 
+def relative_degree_claim(vehicle_name: str, id: str) -> Claim:
+    """The printed condition where the vehicle's relative degree 3 is lost ((4.7), (4.12)) against the
+    derived L_g L_f^2 alpha (abstract gamma)."""
+    sym = get_vehicle(vehicle_name).symbolic()
+    law = derive(sym)
+    jets = [jet_symbol((0,)), jet_symbol((1,))]
+    names = {str(s): s for s in (*sym.x, *sym.params.values(), *jets)}
+    return printed_claim(
+        id,
+        f"r = {law.relative_degree}; L_g alpha = L_g L_f alpha = 0 identically; L_g L_f^2 alpha = "
+        f"{sp.simplify(law.gain)}",
+        law.relative_degree == 3 and same_zero_set(parse(id, names), law.gain, variables=(*sym.x, *jets)),
+        "controllers.synthesis.derive (abstract gamma)",
+    )
+
+
 def _vehicle_on_its_tracks(
     name: str,
     title: str,
@@ -135,7 +154,7 @@ def _vehicle_on_its_tracks(
     *,
     duration: float,
     ids: tuple[str, str],
-    wheres: tuple[str, str],
+    where: str,
     follows: str,
     labels: str,
     figure_title: str,
@@ -149,20 +168,12 @@ def _vehicle_on_its_tracks(
         # point can be outside it.
         r = _run(vehicle, path, duration=duration, initial=InitialCondition(s=20.0, offset=1.0), implicit=implicit)
         runs.append((f"{spec} ({implicit} alpha)", vehicle, path, r))
-    law = derive(vehicle.symbolic())
     settled = [float(np.abs(r.errors[r.times > 10.0]).max()) for *_, r in runs]
     claims = [
-        Claim(
-            ids[0],
-            wheres[0],
-            f"the {vehicle_name}'s path constraint has relative degree 3",
-            f"r = {law.relative_degree}; L_g alpha = L_g L_f alpha = 0 identically",
-            check(law.relative_degree == 3),
-            "controllers.synthesis.derive (abstract gamma)",
-        ),
+        relative_degree_claim(vehicle_name, ids[0]),
         Claim(
             ids[1],
-            wheres[1],
+            where,
             follows,
             f"max |e| after 10 s: {', '.join(f'{e:.3f}' for e in settled)} m ({labels})",
             check(max(settled) < 0.1),
@@ -184,7 +195,7 @@ def car_indy(*, reduced: bool = False) -> Reproduction:
         [("indy-graph", "graph"), ("indy", "distance")],
         duration=15.0 if reduced else 50.0,
         ids=("C4.4", "C4.5"),
-        wheres=("Section 4.2.1, (4.7)", "Fig. 4.7"),
+        where="Fig. 4.7",
         follows="the car converges to the Indy spline and follows it (graph-spline switching is bumpless)",
         labels="graph form, closed circuit",
         figure_title="Fig. 4.7: car, k = (6, 7, 8)",
@@ -201,7 +212,7 @@ def hovercraft_ontario(*, reduced: bool = False) -> Reproduction:
         [("ontario-coarse", "graph"), ("ontario", "distance")],
         duration=15.0 if reduced else 60.0,
         ids=("C4.6", "C4.7"),
-        wheres=("Section 4.3.1, (4.12)", "Fig. 4.9"),
+        where="Fig. 4.9",
         follows="the hovercraft converges to the coastline and follows it",
         labels="coarse spline, shoreline",
         figure_title="Fig. 4.9: hovercraft",
@@ -211,7 +222,8 @@ def hovercraft_ontario(*, reduced: bool = False) -> Reproduction:
 def trailer_sinusoid(*, reduced: bool = False) -> Reproduction:
     """Figs. 4.12-4.16 and Remark 4.4.2: the 1-trailer and y2 = 100 cos(y1 / 100)."""
     trailer = get_vehicle("trailer")  # L = 10 m, inferred from the printed x0 (see C4.8)
-    system = vehicle_system(trailer, Y2 - 100 * sp.cos(Y1 / 100), TRAILER_X0)
+    printed_x0 = tuple(float(c) for c in parse("C4.8", {}))
+    system = vehicle_system(trailer, Y2 - 100 * sp.cos(Y1 / 100), printed_x0)
     x, f, g = system.x, system.f, system.g
     points = 8 if reduced else 20
     report = analyze(system, step=1.0, points=points, per_cube=100)
@@ -242,7 +254,7 @@ def trailer_sinusoid(*, reduced: bool = False) -> Reproduction:
     lglf2_min = float(min(abs(float(lglf2_h0(p))) for p in gamma_star))
     output = np.array([trailer.output(p) for p in gamma_star])
     output_error = float(np.abs(output[:, 1] - 100 * np.cos(output[:, 0] / 100)).max())
-    x0_residual = float(np.sqrt(sum(float(r.subs(dict(zip(x, TRAILER_X0)))) ** 2 for r in rows)))
+    x0_residual = float(np.sqrt(sum(float(r.subs(dict(zip(x, printed_x0)))) ** 2 for r in rows)))
     well = next((n for n in report.notes if "well-conditioned" in n), "")
     count, total = (int(s) for s in well.split(" points")[0].split(" of "))
     duration = 30.0 if reduced else 120.0
@@ -278,15 +290,12 @@ def trailer_sinusoid(*, reduced: bool = False) -> Reproduction:
             a.grid(alpha=0.3)
 
     claims = [
-        Claim(
+        printed_claim(
             "C4.8",
-            "Section 4.4.2, (4.19)",
-            "x0 = (471.19040123, -0.060442363014, 0.78665447694, 0.78412668186) is on Gamma*, with "
-            "G(x0) = sum (L_f^i H0)^2 = 5.7281e-21 (L and v not stated)",
             f"with L = 10 m (and v = 5 m/s), |(H0, L_f H0, L_f^2 H0)(x0)| = {x0_residual:.1e}, G = "
             f"{x0_residual**2:.1e}: on Gamma* to the printed 11 digits (G = 5.7e-21 needs more digits than printed); "
             "other L put x0 off Gamma*",
-            check(x0_residual < 1e-6),
+            x0_residual < 1e-6,
             "zero-dynamics rows evaluated at x0",
         ),
         Claim(

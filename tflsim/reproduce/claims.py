@@ -9,6 +9,7 @@ from matplotlib.figure import Figure
 
 from models import Vehicle
 from paths import Path
+from tflsim.reproduce.printed import PRINTED
 from tflsim.sim.result import Result
 
 
@@ -19,7 +20,9 @@ class Claim:
     Attributes:
       id: stable label (``C3.1`` ...). where: section, example, equation or figure.
       thesis: what the thesis states. tflsim: what tflsim derives or measures.
-      verdict: ``"reproduced"`` or ``"differs"``. evidence: the computation that shows it.
+      verdict: ``"reproduced"``, ``"differs"`` (both computed when the command runs) or ``"text"`` (a printed
+        sentence no computation can check, quoted in ``thesis``). evidence: the computation that shows it.
+      line: the line of the thesis text where the statement is printed (``None`` for a figure's whole content).
     """
 
     id: str
@@ -28,11 +31,53 @@ class Claim:
     tflsim: str
     verdict: str
     evidence: str
+    line: int | None = None
+
+
+VERDICTS = ("reproduced", "differs", "text")
 
 
 def check(ok: bool) -> str:
     """The verdict for a check that holds (``ok``) or not."""
     return "reproduced" if ok else "differs"
+
+
+def same(printed, derived) -> bool:
+    """Whether a printed expression (or matrix) equals the derived one identically: every entry's
+    difference is zero at random points and simplifies to zero (:func:`identically_zero`)."""
+    import sympy as sp
+
+    from controllers.synthesis import identically_zero
+
+    def entries(value) -> sp.Matrix:
+        return value if isinstance(value, sp.MatrixBase) else sp.Matrix([value])
+
+    printed, derived = entries(printed), entries(derived)
+    if printed.shape != derived.shape:
+        return False
+    for p, d in zip(printed, derived):
+        difference = sp.sympify(p) - sp.sympify(d)
+        if not identically_zero(difference, sorted(difference.free_symbols, key=str)):
+            return False
+    return True
+
+
+def same_zero_set(printed, derived, *, variables) -> bool:
+    """Whether a printed condition ``printed = 0`` is the derived ``derived = 0``: their ratio is a
+    nonzero factor free of ``variables`` (the state and the partials of gamma)."""
+    import sympy as sp
+
+    ratio = sp.simplify(sp.sympify(derived) / sp.sympify(printed))
+    return ratio != 0 and ratio.is_finite is not False and not (ratio.free_symbols & set(variables))
+
+
+def printed_claim(id: str, tflsim: str, ok: bool | None, evidence: str) -> Claim:
+    """The claim of a printed entry: where, line and printed text from the table; the verdict from the
+    comparison ``ok`` done by the caller, or ``"text"`` for an entry with no expression (``ok`` is ``None``)."""
+    entry = PRINTED[id]
+    if (entry.expr is None) != (ok is None):
+        raise ValueError(f"{id}: a text-only entry has no comparison, and every expression entry needs one")
+    return Claim(id, entry.where, entry.text, tflsim, "text" if ok is None else check(ok), evidence, entry.line)
 
 
 @dataclass

@@ -1,8 +1,8 @@
 """``tflsim reproduce``: the thesis's Chapter 3 and 4 results regenerated, with a claims-versus-measured table.
 
 Each item computes its numbers and claims (the ``reproduce_chapter*`` modules, no I/O);
-this module writes the figures (PNG), the closed-loop recordings (``.rrd``) and
-``REPRODUCTION.md`` into the output folder, every file atomically.
+this module writes the figures (PNG), the closed-loop recordings (``.rrd``), ``REPRODUCTION.md``,
+``discrepancies.md`` and ``thesis-index.md`` into the output folder, every file atomically.
 """
 
 from __future__ import annotations
@@ -18,8 +18,9 @@ from tflsim import __version__
 from tflsim.atomic import atomic_output, write_text_atomic
 from tflsim.reproduce.chapter3 import example_3_1_1_phase_curves, examples_3_5
 from tflsim.reproduce.chapter4 import car_indy, hovercraft_ontario, trailer_sinusoid, unicycle_circle
-from tflsim.reproduce.claims import Claim, Reproduction
+from tflsim.reproduce.claims import VERDICTS, Claim, Reproduction
 from tflsim.reproduce.formulas import printed_formulas
+from tflsim.reproduce.index import index_report
 
 #: Items by name (``--only``), in the thesis's order.
 ITEMS: dict[str, Callable[..., Reproduction]] = {
@@ -54,7 +55,8 @@ def reproduce(
     record: bool = True,
     on_item: Callable[[str], None] | None = None,
 ) -> list[Reproduction]:
-    """Run the items, write ``<name>.png``, ``<name>-<k>.rrd`` and ``REPRODUCTION.md`` into ``out``.
+    """Run the items, write ``<name>.png``, ``<name>-<k>.rrd``, ``REPRODUCTION.md``, ``discrepancies.md`` and
+    ``thesis-index.md`` into ``out``.
 
     Args:
       reduced: shorter runs and coarser grids (for tests and a first look).
@@ -85,12 +87,58 @@ def reproduce(
                 }
                 write_recording(result, path, folder / f"{name}-{k}.rrd", vehicle=vehicle, properties=properties)
         results.append(item)
+    source = f"tflsim {__version__}" + (", `--reduced`" if reduced else "")
+    claims = [c for item in results for c in item.claims]
     write_text_atomic(folder / "REPRODUCTION.md", report(results, reduced=reduced))
+    write_text_atomic(folder / "discrepancies.md", discrepancies_report(claims, source=source))
+    write_text_atomic(folder / "thesis-index.md", index_report(claims, source=source))
     return results
 
 
 def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
+
+
+def counts(claims: Sequence[Claim]) -> dict[str, int]:
+    """Claims by verdict: ``claims`` (all), ``reproduced``, ``differs``, ``text``."""
+    return {"claims": len(claims), **{v: sum(c.verdict == v for c in claims) for v in VERDICTS}}
+
+
+def _summary(claims: Sequence[Claim]) -> str:
+    n = counts(claims)
+    return (
+        f"{n['claims']} claims: {n['reproduced']} reproduced, {n['differs']} differ (each recomputed), "
+        f"{n['text']} text only (a printed sentence no computation can check)."
+    )
+
+
+def _where(c: Claim) -> str:
+    return c.where + (f" (line {c.line})" if c.line else "")
+
+
+def discrepancies_report(claims: Sequence[Claim], *, source: str) -> str:
+    """docs/reproduction/discrepancies.md: every claim that differs or is text only, from the same run."""
+    lines = [
+        "# Where the thesis differs from what tflsim derives",
+        "",
+        f"Written by `tflsim reproduce` ({source}) from the claims of [REPRODUCTION.md](REPRODUCTION.md): each "
+        "printed statement is parsed from its transcription (`tflsim/reproduce/printed.py`) and compared with "
+        "the derivation when the command runs. Lines are those of the thesis text.",
+        "",
+        _summary(claims),
+        "",
+        "| id | where | printed | derived | evidence |",
+        "|---|---|---|---|---|",
+    ]
+    for verdict in ("differs", "text"):
+        for c in claims:
+            if c.verdict == verdict:
+                lines.append(
+                    f"| {c.id}{' (text)' if verdict == 'text' else ''} | {_cell(_where(c))} | {_cell(c.thesis)} | "
+                    f"{_cell(c.tflsim)} | {_cell(c.evidence)} |"
+                )
+    lines.append("")
+    return "\n".join(lines)
 
 
 def report(items: Sequence[Reproduction], *, reduced: bool) -> str:
@@ -103,9 +151,12 @@ def report(items: Sequence[Reproduction], *, reduced: bool) -> str:
         f"Written by `tflsim reproduce` (tflsim {__version__})" + (" with `--reduced`" if reduced else "") + ". "
         "Every value in the tflsim column is derived with the synthesis code (sympy) or measured in a "
         "closed-loop MuJoCo run here; nothing is copied from the printed formulas. A row *differs* where the "
-        "printed statement does not hold as printed; the tflsim column then gives the corrected statement.",
+        "printed statement does not hold as printed; the tflsim column then gives the corrected statement. "
+        "A *text* row is a printed sentence no computation can check. "
+        "[thesis-index.md](thesis-index.md) maps every equation and numbered statement to these rows; "
+        "[discrepancies.md](discrepancies.md) lists the rows that differ.",
         "",
-        f"{len(claims)} claims: {len(claims) - len(differs)} reproduced, {len(differs)} differ.",
+        _summary(claims),
         "",
     ]
     for item in items:
@@ -125,13 +176,13 @@ def report(items: Sequence[Reproduction], *, reduced: bool) -> str:
         ]
         for c in item.claims:
             lines.append(
-                f"| {c.id} | {_cell(c.where)} | {_cell(c.thesis)} | {_cell(c.tflsim)} | **{c.verdict}** | "
+                f"| {c.id} | {_cell(_where(c))} | {_cell(c.thesis)} | {_cell(c.tflsim)} | **{c.verdict}** | "
                 f"{_cell(c.evidence)} |"
             )
         lines.append("")
     if differs:
         lines += ["## Where the thesis differs", ""]
-        lines += [f"- **{c.id}** ({c.where}): printed: {c.thesis}. Derived: {c.tflsim}" for c in differs]
+        lines += [f"- **{c.id}** ({_where(c)}, {c.verdict}): printed: {c.thesis}. Derived: {c.tflsim}" for c in differs]
         lines.append("")
     lines += [
         "## Parameters the thesis leaves unstated",
