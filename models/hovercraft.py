@@ -91,8 +91,9 @@ def apply_geometry(mjspec, params: Mapping[str, float]) -> None:
 
 
 def on_path(params: Mapping[str, float], point: tuple[float, float], heading: float, curvature: float):
-    """Gamma*: the velocity (at 45 deg to the hull) along the path, yaw rate = path speed x kappa (4.3.1)."""
-    return (point[0], point[1], heading - math.pi / 4, math.sqrt(2) * abs(params["v"]) * curvature)
+    """Gamma*: the velocity (at 45 deg to the hull) along the path, yaw rate = signed path speed
+    sqrt(2) v x kappa (4.3.1; for v < 0 the hull runs the path backwards and turns the other way)."""
+    return (point[0], point[1], heading - math.pi / 4, math.sqrt(2) * params["v"] * curvature)
 
 
 HOVERCRAFT = VehicleSpec(

@@ -208,8 +208,11 @@ def test_jet_symbols_order_matches_the_path_jet():
 
 
 @pytest.mark.parametrize("name", ["unicycle", "car", "hovercraft"])
-def test_state_on_path_is_on_gamma_star(name):
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_state_on_path_is_on_gamma_star(name, direction):
+    """Forward and in reverse (v < 0: the vehicle runs the path backwards, its yaw rate changes sign)."""
     vehicle = get_vehicle(name)
+    vehicle = get_vehicle(name, v=direction * vehicle.params["v"])
     path = get_path("indy-fine")
     controller = TFLController(vehicle, path)
     for s in (100.0, 1500.0):
