@@ -292,30 +292,39 @@ def _lie_power(expr: sp.Expr, f: sp.Matrix, x: sp.Matrix, k: int) -> sp.Expr:
     return expr
 
 
+def _ranks(vectors: Sequence[sp.Matrix], x: sp.Matrix, at: np.ndarray) -> np.ndarray:
+    """The rank of the fields ``vectors`` at each point of ``at`` ((k, n)): shape (k,)."""
+    fn = numeric_function(sp.Matrix.hstack(*vectors), x)
+    return np.array([np.linalg.matrix_rank(fn(p), tol=1e-9) for p in at])
+
+
 def _involutivity(generators: Sequence[sp.Matrix], x: sp.Matrix, at: np.ndarray) -> tuple[bool, int]:
     """(is span{generators} involutive at the points ``at``, rank of its involutive closure there)."""
     if not generators:
         return True, 0
+    base = _ranks(generators, x, at)
+    brackets = [bracket(a, b, x) for a, b in itertools.combinations(generators, 2)]
+    involutive = all(np.array_equal(_ranks([*generators, b], x, at), base) for b in brackets)  # point by point
+    return involutive, int(_ranks(involutive_closure(generators, x, at), x, at).max())
 
-    def ranks(vectors: Sequence[sp.Matrix]) -> np.ndarray:
-        fn = numeric_function(sp.Matrix.hstack(*vectors), x)
-        return np.array([np.linalg.matrix_rank(fn(p), tol=1e-9) for p in at])
+
+def involutive_closure(generators: Sequence[sp.Matrix], x: sp.Matrix, at: np.ndarray) -> list[sp.Matrix]:
+    """Fields spanning the involutive closure of span{generators} at the points ``at`` ((k, n)): the
+    generators, then brackets of fields already in the list, one at a time, while one raises the
+    largest rank over ``at`` (at most n rounds)."""
 
     def rank(vectors: Sequence[sp.Matrix]) -> int:
-        return int(ranks(vectors).max())
+        return int(_ranks(vectors, x, at).max())
 
-    base = ranks(generators)
-    brackets = [bracket(a, b, x) for a, b in itertools.combinations(generators, 2)]
-    involutive = all(np.array_equal(ranks([*generators, b]), base) for b in brackets)  # point by point
     closure = list(generators)
     for _ in range(len(x)):  # add brackets until the rank stops growing
         current = rank(closure)
         new = [bracket(a, b, x) for a, b in itertools.combinations(closure, 2)]
         grown = [v for v in new if rank([*closure, v]) > current]
         if not grown:
-            return involutive, current
+            return closure
         closure.append(grown[0])
-    return involutive, rank(closure)
+    return closure
 
 
 def defining_functions(system: System, state: Sequence[float], *, order: int | None = None) -> dict[str, list[float]]:
