@@ -75,11 +75,18 @@ def test_chapter_4_numbers(reproduced):
 
 def test_verdicts_match_the_recorded_discrepancies(reproduced):
     verdicts = {c["id"]: c["verdict"] for c in reproduced[1]["claims"]}
-    differ = ("C3.0b", "C3.2", "C3.3", *(f"F{k}" for k in (1, *range(3, 18), 19)))
+    differ = (
+        *("C3.0b", "C3.2", "C3.3"),
+        *(f"F{k}" for k in (1, *range(3, 18), 19)),
+        *(f"T{k}" for k in (2, 3, 4, 10, 11, 12, 13, 14, 15, 17, 18, 19)),
+        *(f"V{k}" for k in (4, *range(9, 16), 19, 20)),
+    )
+    text = ("F18", "T6", "T7", "T22", "V21")
     for claim in differ:
         assert verdicts[claim] == "differs", claim
-    assert verdicts["F18"] == "text"
-    assert sum(v == "reproduced" for v in verdicts.values()) == len(verdicts) - len(differ) - 1
+    for claim in text:
+        assert verdicts[claim] == "text", claim
+    assert sum(v == "reproduced" for v in verdicts.values()) == len(verdicts) - len(differ) - len(text)
 
 
 def test_unknown_items_are_refused(capsys, tmp_path):

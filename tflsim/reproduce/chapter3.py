@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 from controllers.analysis import System, analyze
 from controllers.lie import bracket, lie_derivative
 from controllers.systems import example_3_1_1, example_3_5_1, example_3_5_2
-from tflsim.reproduce.claims import Reproduction, printed_claim, same
+from tflsim.reproduce.claims import Reproduction, claims_panel, printed_claim, same
 from tflsim.reproduce.printed import PRINTED, parse
 
 
@@ -188,17 +188,4 @@ def examples_3_5(*, reduced: bool = False) -> Reproduction:
             )
         )
 
-    def draw(figure: Figure) -> None:
-        axes = figure.subplots()
-        axes.axis("off")
-        axes.text(
-            0.02,
-            0.95,
-            "\n".join(f"{c.id}: {c.tflsim}" for c in rows),
-            va="top",
-            family="monospace",
-            fontsize=7,
-            wrap=True,
-        )
-
-    return Reproduction("examples-3.5", "Examples 3.5.1 and 3.5.2", rows, numbers, draw)
+    return Reproduction("examples-3.5", "Examples 3.5.1 and 3.5.2", rows, numbers, claims_panel(rows, width=300))

@@ -219,6 +219,28 @@ def hovercraft_ontario(*, reduced: bool = False) -> Reproduction:
     )
 
 
+def printed_x0_claim() -> tuple[Claim, float]:
+    """C4.8: the printed x0 of (4.19) against Gamma* of the 1-trailer (L = 10 m, v = 5 m/s) and
+    y2 = 100 cos(y1 / 100); returns the claim and |(H0, L_f H0, L_f^2 H0)(x0)| (no simulation)."""
+    trailer = get_vehicle("trailer")
+    printed_x0 = tuple(float(c) for c in parse("C4.8", {}))
+    system = vehicle_system(trailer, Y2 - 100 * sp.cos(Y1 / 100), printed_x0)
+    rows = [system.constraints[0]]
+    for _ in range(2):  # Gamma* = {H0 = L_f H0 = L_f^2 H0 = 0} (n* = 1, C4.9)
+        rows.append(lie_derivative(rows[-1], system.f, system.x))
+    at = dict(zip(system.x, printed_x0))
+    residual = float(np.sqrt(sum(float(r.subs(at)) ** 2 for r in rows)))
+    claim = printed_claim(
+        "C4.8",
+        f"with L = 10 m (and v = 5 m/s), |(H0, L_f H0, L_f^2 H0)(x0)| = {residual:.1e}, G = "
+        f"{residual**2:.1e}: on Gamma* to the printed 11 digits (G = 5.7e-21 needs more digits than printed); "
+        "other L put x0 off Gamma*",
+        residual < 1e-6,
+        "zero-dynamics rows evaluated at x0",
+    )
+    return claim, residual
+
+
 def trailer_sinusoid(*, reduced: bool = False) -> Reproduction:
     """Figs. 4.12-4.16 and Remark 4.4.2: the 1-trailer and y2 = 100 cos(y1 / 100)."""
     trailer = get_vehicle("trailer")  # L = 10 m, inferred from the printed x0 (see C4.8)
@@ -254,7 +276,7 @@ def trailer_sinusoid(*, reduced: bool = False) -> Reproduction:
     lglf2_min = float(min(abs(float(lglf2_h0(p))) for p in gamma_star))
     output = np.array([trailer.output(p) for p in gamma_star])
     output_error = float(np.abs(output[:, 1] - 100 * np.cos(output[:, 0] / 100)).max())
-    x0_residual = float(np.sqrt(sum(float(r.subs(dict(zip(x, printed_x0)))) ** 2 for r in rows)))
+    x0_claim, x0_residual = printed_x0_claim()
     well = next((n for n in report.notes if "well-conditioned" in n), "")
     count, total = (int(s) for s in well.split(" points")[0].split(" of "))
     duration = 30.0 if reduced else 120.0
@@ -290,14 +312,7 @@ def trailer_sinusoid(*, reduced: bool = False) -> Reproduction:
             a.grid(alpha=0.3)
 
     claims = [
-        printed_claim(
-            "C4.8",
-            f"with L = 10 m (and v = 5 m/s), |(H0, L_f H0, L_f^2 H0)(x0)| = {x0_residual:.1e}, G = "
-            f"{x0_residual**2:.1e}: on Gamma* to the printed 11 digits (G = 5.7e-21 needs more digits than printed); "
-            "other L put x0 off Gamma*",
-            x0_residual < 1e-6,
-            "zero-dynamics rows evaluated at x0",
-        ),
+        x0_claim,
         Claim(
             "C4.9",
             "Section 4.4.3, Fig. 4.12",

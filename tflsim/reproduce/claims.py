@@ -71,6 +71,23 @@ def same_zero_set(printed, derived, *, variables) -> bool:
     return ratio != 0 and ratio.is_finite is not False and not (ratio.free_symbols & set(variables))
 
 
+def symbols_by_name(*groups) -> dict[str, object]:
+    """Symbols (or sympy functions) by name, for :func:`tflsim.reproduce.printed.parse`: from matrices,
+    dicts (their values), sequences and single symbols."""
+    import sympy as sp
+
+    out: dict[str, object] = {}
+    for group in groups:
+        if isinstance(group, dict):
+            values = list(group.values())
+        elif isinstance(group, (sp.Symbol, sp.FunctionClass)):
+            values = [group]
+        else:
+            values = list(group)
+        out.update({str(s): s for s in values})
+    return out
+
+
 def printed_claim(id: str, tflsim: str, ok: bool | None, evidence: str) -> Claim:
     """The claim of a printed entry: where, line and printed text from the table; the verdict from the
     comparison ``ok`` done by the caller, or ``"text"`` for an entry with no expression (``ok`` is ``None``)."""
@@ -78,6 +95,19 @@ def printed_claim(id: str, tflsim: str, ok: bool | None, evidence: str) -> Claim
     if (entry.expr is None) != (ok is None):
         raise ValueError(f"{id}: a text-only entry has no comparison, and every expression entry needs one")
     return Claim(id, entry.where, entry.text, tflsim, "text" if ok is None else check(ok), evidence, entry.line)
+
+
+def claims_panel(claims: list[Claim], *, width: int = 110, fontsize: float = 7) -> Callable[[Figure], None]:
+    """A figure's ``draw`` for an item with no plot: one line per claim (id, verdict, where, the start of
+    what tflsim finds, ``width`` characters)."""
+
+    def draw(figure: Figure) -> None:
+        axes = figure.subplots()
+        axes.axis("off")
+        text = "\n".join(f"{c.id} [{c.verdict}] {c.where}: {c.tflsim[:width]}" for c in claims)
+        axes.text(0.0, 1.0, text, va="top", family="monospace", fontsize=fontsize)
+
+    return draw
 
 
 @dataclass

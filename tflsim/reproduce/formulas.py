@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 import sympy as sp
-from matplotlib.figure import Figure
 
 from controllers.lie import bracket, jet_symbol, lie_derivative
 from controllers.synthesis import Y1, Y2, derive
@@ -20,22 +19,12 @@ from models import get_vehicle
 from models.hovercraft import vessel_model
 from paths import get_path
 from paths.graph import GraphSpline
-from tflsim.reproduce.claims import Claim, Reproduction, printed_claim, same
+from tflsim.reproduce.claims import Claim, Reproduction, claims_panel, printed_claim, same
+from tflsim.reproduce.claims import symbols_by_name as _names
+from tflsim.reproduce.gridding import remark_4_4_1_claims
 from tflsim.reproduce.printed import parse
-
-
-def _names(*groups) -> dict[str, sp.Basic]:
-    """Symbols by name, from matrices, dicts of symbols and single symbols."""
-    out: dict[str, sp.Basic] = {}
-    for group in groups:
-        if isinstance(group, dict):
-            values = list(group.values())
-        elif isinstance(group, sp.Symbol):
-            values = [group]
-        else:
-            values = list(group)
-        out.update({str(s): s for s in values})
-    return out
+from tflsim.reproduce.trailer_formulas import trailer_formula_claims
+from tflsim.reproduce.unicycle_formulas import unicycle_formula_claims
 
 
 def _foreign(printed, names: dict[str, sp.Basic]) -> list[str]:
@@ -304,16 +293,22 @@ def _example_claims() -> list[Claim]:
 
 
 def printed_formulas(*, reduced: bool = False) -> Reproduction:
-    """Printed formulas of Chapters 3 and 4 against their derivation: the trailer's (4.13), (4.20) and
-    H1, the unicycle's and car's laws and brackets, the hovercraft's (4.10) and feedbacks, the graph
-    splines, and Examples 3.5.1 and 3.5.2."""
+    """Printed formulas of Chapters 3 and 4 against their derivation: the trailer's (4.13)-(4.17), (4.20),
+    (4.21)'s fields, H1 and M1, the unicycle's and car's laws and brackets, the unicycle's (4.2), (4.3),
+    Lemma 4.1.1 and (4.5), the hovercraft's (4.10) and feedbacks, the graph splines, and Examples 3.5.1
+    and 3.5.2."""
     car_claims, numbers = _unicycle_and_car_claims()
-    claims = [*_trailer_claims(), *car_claims, *_hovercraft_claims(), *_graph_spline_claims(), *_example_claims()]
+    unicycle_claims, trailer_claims = unicycle_formula_claims(), trailer_formula_claims()
+    gridding_claims = remark_4_4_1_claims(reduced=reduced)
+    claims = [
+        *_trailer_claims(),
+        *trailer_claims,
+        *gridding_claims,
+        *car_claims,
+        *unicycle_claims,
+        *_hovercraft_claims(),
+        *_graph_spline_claims(),
+        *_example_claims(),
+    ]
 
-    def draw(figure: Figure) -> None:
-        axes = figure.subplots()
-        axes.axis("off")
-        text = "\n".join(f"{c.id} [{c.verdict}] {c.where}: {c.tflsim[:110]}" for c in claims)
-        axes.text(0.0, 1.0, text, va="top", family="monospace", fontsize=7)
-
-    return Reproduction("formulas", "Printed formulas of Chapters 3 and 4", claims, numbers, draw)
+    return Reproduction("formulas", "Printed formulas of Chapters 3 and 4", claims, numbers, claims_panel(claims))

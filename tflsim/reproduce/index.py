@@ -51,8 +51,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "expression",
         "Coordinate transformation T: x -> (phi(x), lambda_1(x),...,lambda_{n-n*}(x)) giving normal"
         " form (2.5), lambda_i = L_ftilde^{i-1} alpha",
-        (),
-        "controllers.synthesis.derive (xi = (alpha, L_f alpha, ...))",
+        ("T1", "T2", "T3"),
+        "tflsim.reproduce.constructions.normal_form_fields, tflsim.reproduce.flows.compose_flows",
     ),
     IndexEntry(
         "Corollary 3.1.2",
@@ -79,7 +79,7 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "statement",
         "If alpha satisfies Theorem 3.1.1 then on Gamma*: T_x Gamma* + span{g,...,ad_f^{n-n*-1} "
         "g}(x) = R^n (transverse linear controllability)",
-        ("C3.5.10", "C3.5.20"),
+        ("C3.5.10", "C3.5.20", "T23", "T7"),
         "controllers.analysis.analyze (transverse controllability rank)",
     ),
     IndexEntry(
@@ -97,8 +97,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.1",
         "proof-step",
         "Proof step: R^n = T_x Gamma* + (span{dphi_1,...,dphi_{n*}})^perp on Gamma*",
-        (),
-        "",
+        ("T23",),
+        "tflsim.reproduce.constructions.section_3_1_claims (phi_1 by the flow of f*)",
     ),
     IndexEntry(
         "Remark 3.1.2",
@@ -117,7 +117,7 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "statement",
         "Problem 1 solvable if (1) transverse linear controllability on Gamma* and (2) "
         "span{g..ad_f^{n-n*-2}g} involutive",
-        ("C3.5.1a", "C3.5.2a"),
+        ("C3.5.1a", "C3.5.2a", "T5", "T6"),
         "controllers.analysis.analyze (rank and involutivity)",
     ),
     IndexEntry(
@@ -127,8 +127,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "expression",
         "s-coordinates map F: s -> flows of g,...,ad_f^{n-n*-1}g composed with flows of "
         "v_{n*},...,v_1 starting at x0 in Gamma*",
-        ("C3.5.1b", "C3.5.2b"),
-        "tflsim.reproduce.chapter3._flow_invariant (flow of g)",
+        ("C3.5.1b", "C3.5.2b", "T5"),
+        "tflsim.reproduce.flows.s_coordinates; tflsim.reproduce.chapter3._flow_invariant (flow of g)",
     ),
     IndexEntry(
         "(3.5)",
@@ -136,8 +136,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.1",
         "expression",
         "Constructed output alpha(x) = s_{n*+1}(x), the time flowed along ad_f^{n-n*-1} g",
-        ("C3.5.1b", "C3.5.2b"),
-        "tflsim.reproduce.chapter3._flow_invariant",
+        ("C3.5.1b", "C3.5.2b", "T4", "T5"),
+        "tflsim.reproduce.cases.constructed_alpha; tflsim.reproduce.chapter3._flow_invariant",
     ),
     IndexEntry(
         "Remark 3.1.3",
@@ -173,18 +173,20 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         650,
         "3.2",
         "model",
-        "LTI single-input system x' = Ax + bu, y = Cx",
-        (),
-        "",
+        "LTI single-input system x' = Ax + bu, y = Cx; path ker D, lift Gamma = ker(DC) (line 654) of dimension"
+        " n - p + 1 for full-rank C (line 656); Gamma* = the largest (A, b)-invariant subspace in it",
+        ("L1", "L3"),
+        "controllers.linear.lift, controllers.linear.largest_invariant",
     ),
     IndexEntry(
         "(3.8)",
         662,
         "3.2",
         "model",
-        "LTI system with auxiliary output y' = C'x := DCx (path = ker D) for the output stabilization problem",
-        (),
-        "",
+        "LTI system with auxiliary output y' = C'x := DCx (path = ker D) for the output stabilization problem;"
+        " y' vanishes exactly on the lift Gamma = ker(DC)",
+        ("L2",),
+        "controllers.linear.lift",
     ),
     IndexEntry(
         "Theorem 3.2.1",
@@ -192,8 +194,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.2",
         "statement",
         "(Wonham [47, Thm 4.4]) OSP solvable iff V_b(A) is contained in Gamma* + Im[b Ab ... A^{n-1}b]",
-        (),
-        "",
+        ("L4",),
+        "controllers.linear.wonham_condition, controllers.linear.output_feedback",
     ),
     IndexEntry(
         "Corollary 3.2.2",
@@ -201,8 +203,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.2",
         "statement",
         "OSCP solvable iff R^n = Gamma* + Im[b Ab ... A^{n-1} b]",
-        (),
-        "",
+        ("L5",),
+        "controllers.linear.sum_condition, controllers.linear.output_feedback",
     ),
     IndexEntry(
         "(3.9)",
@@ -210,8 +212,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.2",
         "statement",
         "R^n = Gamma* + Im[b, Ab, ..., A^{n-1} b] (condition for OSCP)",
-        (),
-        "",
+        ("L5",),
+        "controllers.linear.sum_condition",
     ),
     IndexEntry(
         "Lemma 3.2.3",
@@ -219,17 +221,18 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.2",
         "statement",
         "Condition (3.9) is equivalent to the direct sum R^n = Gamma* (+) Im[b, Ab, ..., A^{n-n*-1} b] (3.10)",
-        (),
-        "",
+        ("L6", "L11", "L12"),
+        "controllers.linear.sum_condition, controllers.linear.direct_sum_condition",
     ),
     IndexEntry(
         "(3.10)",
         694,
         "3.2",
         "statement",
-        "R^n = Gamma* direct-sum Im[b, Ab, ..., A^{n-n*-1} b] (LTI transverse linear controllability)",
-        (),
-        "",
+        "R^n = Gamma* direct-sum Im[b, Ab, ..., A^{n-n*-1} b] (LTI transverse linear controllability; (3.2)"
+        " reduces to it by ad_f^k g = (-1)^k A^k b, lines 698-700)",
+        ("L6", "L7", "L8", "L9"),
+        "controllers.linear.direct_sum_condition, controllers.lie.ad",
     ),
     IndexEntry(
         "Corollary 3.2.4",
@@ -237,8 +240,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.2",
         "statement",
         "OSCP is solvable iff the LTI system is transverse linearly controllable",
-        (),
-        "",
+        ("L10",),
+        "controllers.linear.output_feedback vs (3.2) from controllers.lie.ad",
     ),
     IndexEntry(
         "(3.11)",
@@ -246,8 +249,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.2",
         "proof-step",
         "Proof step of Lemma 3.2.3: Im[b ... A^{n-n*-1} b] intersect Gamma* = 0",
-        (),
-        "",
+        ("L11",),
+        "tflsim.reproduce.linear_case.outcomes",
     ),
     IndexEntry(
         "Lemma 3.2.5",
@@ -255,8 +258,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.2",
         "statement",
         "Problem 2 is solvable iff LTI system (3.7) is transversally linearly controllable",
-        (),
-        "",
+        ("L13", "L14"),
+        "controllers.linear.transverse_feedback vs (3.2) from controllers.lie.ad",
     ),
     IndexEntry(
         "Corollary 3.2.6",
@@ -264,8 +267,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.2",
         "statement",
         "In the LTI case, Problem 2 is equivalent to OSCP",
-        (),
-        "",
+        ("L15",),
+        "controllers.linear.transverse_feedback vs controllers.linear.output_feedback",
     ),
     IndexEntry(
         "Theorem 3.3.1",
@@ -274,8 +277,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "statement",
         "Problem 3 (local) solvable iff exists alpha near x0 in Gamma* with Gamma* cap U0 in "
         "{alpha=0} and relative degree n-n* at x0",
-        (),
-        "",
+        ("T8",),
+        "tflsim.reproduce.conditions.condition_claims (T^0 = (lambda^0, xi^0) at x0)",
     ),
     IndexEntry(
         "Lemma 3.3.2",
@@ -283,8 +286,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.3",
         "statement",
         "If alpha satisfies Theorem 3.3.1 then T_x Gamma* + span{g,...,ad_f^{n-n*-1}g}(x0) = R^n",
-        (),
-        "",
+        ("T9",),
+        "tflsim.reproduce.conditions.condition_claims (rank at x0)",
     ),
     IndexEntry(
         "(3.12)",
@@ -292,7 +295,7 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.3",
         "definition",
         "Distribution D = span{g, ..., ad_f^{m-n*-2} g}",
-        ("C4.14",),
+        ("C4.14", "T10"),
         "controllers.analysis.analyze (D and its involutive closure)",
     ),
     IndexEntry(
@@ -302,8 +305,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "statement",
         "If inv(D) regular at x0: Problem 3 solvable iff transverse lin. controllability at x0 and "
         "ad_f^{m-n*-1}g(x0) not in inv(D)(x0)",
-        (),
-        "",
+        ("T11", "T12", "T13", "T14"),
+        "tflsim.reproduce.conditions.condition_claims; controllers.analysis.involutive_closure",
     ),
     IndexEntry(
         "Corollary 3.3.4",
@@ -312,8 +315,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "statement",
         "If inv D has constant dim on Gamma*, TLC and ad_f^{n-n*-1}g not in inv D on Gamma*, then "
         "local normal forms (2.5) cover Gamma*",
-        (),
-        "",
+        ("T15",),
+        "tflsim.reproduce.conditions.condition_claims; controllers.analysis.involutive_closure",
     ),
     IndexEntry(
         "Corollary 3.3.5",
@@ -321,7 +324,7 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.3",
         "statement",
         "If dim(inv D)(x0) = n for any x0 in Gamma*, then Problems 2 and 3 are unsolvable",
-        ("C4.14",),
+        ("C4.14", "T16"),
         "controllers.analysis.analyze (involutive closure rank)",
     ),
     IndexEntry(
@@ -330,8 +333,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.4",
         "statement",
         "For y = x, D = S^1: Banaszuk-Hauser global conditions (a),(b) hold iff the conditions of Theorem 3.1.1 hold",
-        (),
-        "",
+        ("T17", "T18"),
+        "tflsim.reproduce.conditions.condition_claims (unicycle on the unit circle, y = x; other n* = 1 systems)",
     ),
     IndexEntry(
         "Lemma 3.4.2",
@@ -339,8 +342,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.4",
         "statement",
         "Banaszuk-Hauser local conditions (a),(b) (n*=1) hold iff the conditions of Corollary 3.3.4 hold",
-        (),
-        "",
+        ("T19",),
+        "tflsim.reproduce.conditions.condition_claims",
     ),
     IndexEntry(
         "(3.13)",
@@ -348,8 +351,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.4",
         "model",
         "Banaszuk-Hauser normal form: z' = 1 + f1(z,xi) + g0(z,xi) v, xi chain xi_i' = xi_{i+1}, xi_{n-1}' = v",
-        (),
-        "",
+        ("T20",),
+        "tflsim.reproduce.conditions.condition_claims (unicycle on the unit circle, Example 3.5.1)",
     ),
     IndexEntry(
         "(3.14)",
@@ -357,8 +360,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "3.5.1",
         "model",
         "SISO system x' = f(x) + g(x)u with output y' = gamma o h(x) (case p = 2)",
-        (),
-        "",
+        ("T21", "T22"),
+        "controllers.analysis.analyze (relative degree of gamma o h vs n - n*)",
     ),
     IndexEntry(
         "Example 3.5.1",
@@ -439,18 +442,19 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         1129,
         "4.1.1",
         "expression",
-        "Unicycle s-coordinate map F(s) = (v cos s1 s2 + cos s1, v sin s1 s2 + sin s1, s3 + s1 + pi/2)",
-        (),
-        "",
+        "Unicycle s-coordinate map F(s) = Phi^g_s3 o Phi^(ad_f g)_s2 o Phi^X_s1 (x0) = (v cos s1 s2 + cos s1, "
+        "v sin s1 s2 + sin s1, s3 + s1 + pi/2), span{X} = T Gamma* (line 1121), x0 = (1, 0, pi/2)",
+        ("V1", "V2"),
+        "tflsim.reproduce.unicycle_formulas (ODE residuals of F, T Gamma* = ker dH)",
     ),
     IndexEntry(
         "(4.3)",
         1133,
         "4.1.1",
         "expression",
-        "Unicycle alpha(x) = s2(x) = (sqrt(x1^2 + x2^2) - 1)/v",
-        (),
-        "",
+        "Unicycle alpha(x) = s2(x) = (sqrt(x1^2 + x2^2) - 1)/v, from inverting (4.2)",
+        ("V3",),
+        "tflsim.reproduce.flows.compose_flows (F by numeric flows), tflsim.reproduce.unicycle_formulas",
     ),
     IndexEntry(
         "(4.4)",
@@ -466,9 +470,10 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         1170,
         "4.1.2",
         "statement",
-        "If sigma in (4.4) satisfies Assumption 1 with r >= 2, Corollary 3.1.2 applies to the unicycle",
-        ("C4.2",),
-        "controllers.synthesis.derive",
+        "If sigma in (4.4) satisfies Assumption 1 with r >= 2, Corollary 3.1.2 applies to the unicycle (its "
+        "proof prints alpha' and alpha'', line 1178)",
+        ("C4.2", "V6", "V4"),
+        "controllers.synthesis.derive, tflsim.reproduce.gamma_star.lemma_claim",
     ),
     IndexEntry(
         "(4.5)",
@@ -476,8 +481,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "4.1.2",
         "expression",
         "Unicycle loses relative degree 2 where x3 = arctan((dgamma/dx2)/(dgamma/dx1)) (heading along curve normal)",
-        (),
-        "",
+        ("V5",),
+        "controllers.synthesis.derive (L_g L_f alpha)",
     ),
     IndexEntry(
         "(4.6)",
@@ -494,8 +499,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "4.2.1",
         "statement",
         "If sigma in (4.6) satisfies Assumption 1 with r >= 3, Corollary 3.1.2 applies to the car system",
-        ("C4.4",),
-        "controllers.synthesis.derive",
+        ("C4.4", "V7"),
+        "controllers.synthesis.derive, tflsim.reproduce.gamma_star.lemma_claim",
     ),
     IndexEntry(
         "(4.7)",
@@ -550,8 +555,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "4.3.1",
         "statement",
         "If sigma in (4.11) satisfies Assumption 1 with r >= 3, Corollary 3.1.2 applies to the hovercraft",
-        ("C4.6",),
-        "controllers.synthesis.derive",
+        ("C4.6", "V8"),
+        "controllers.synthesis.derive, tflsim.reproduce.gamma_star.lemma_claim",
     ),
     IndexEntry(
         "(4.12)",
@@ -577,8 +582,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "4.4.1",
         "expression",
         "Trailer output y = (x1 - L cos x4, x2 - L sin x4): Im dh = Im [[1,0,0,L sin x4],[0,1,0,-L cos x4]] = R^2",
-        (),
-        "",
+        ("V16",),
+        "models/trailer.py output h (its Jacobian)",
     ),
     IndexEntry(
         "(4.15)",
@@ -595,8 +600,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "4.4.1",
         "expression",
         "Trailer ad_f g = (v sin x3, -v cos x3, 0, -(v/L) cos(x3 - x4))",
-        (),
-        "",
+        ("V17",),
+        "controllers.lie.bracket",
     ),
     IndexEntry(
         "(4.17)",
@@ -604,8 +609,8 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "4.4.1",
         "expression",
         "Trailer ad_f^2 g = -(v^2/L^2)(sin^2(x3-x4) + cos^2(x3-x4)) d/dx4 = -(v^2/L^2) d/dx4",
-        (),
-        "",
+        ("V18",),
+        "controllers.lie.ad",
     ),
     IndexEntry(
         "(4.18)",
@@ -613,17 +618,17 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "4.4.2",
         "expression",
         "Zero dynamics algorithm step: M2 = {x in M1^c : <dH1, f> + <dH1, g> u = 0}",
-        ("C4.9", "C4.10"),
+        ("C4.9", "C4.10", "V19"),
         "controllers.analysis.zero_dynamics",
     ),
     IndexEntry(
         "Remark 4.4.1",
         1492,
         "4.4.2",
-        "text",
+        "statement",
         "Gridding map is isometric; fields v_hat_i are continuous, M is attractive for them, and their flows commute",
-        (),
-        "",
+        ("V23", "V24"),
+        "tflsim.reproduce.gridding.remark_4_4_1_claims (the fields of lines 1473-1482 on the trailer's M1)",
     ),
     IndexEntry(
         "(4.19)",
@@ -660,7 +665,7 @@ THESIS_INDEX: tuple[IndexEntry, ...] = (
         "4.4.4",
         "expression",
         "Trailer involutive closure inv D = span{g, ad_f g, v3, v4} (= R^4, so Problems 2 and 3 unsolvable)",
-        ("C4.14",),
+        ("C4.14", "V22", "V20"),
         "controllers.analysis.analyze (involutive closure)",
     ),
 )

@@ -19,17 +19,23 @@ from tflsim.atomic import atomic_output, write_text_atomic
 from tflsim.reproduce.chapter3 import example_3_1_1_phase_curves, examples_3_5
 from tflsim.reproduce.chapter4 import car_indy, hovercraft_ontario, trailer_sinusoid, unicycle_circle
 from tflsim.reproduce.claims import VERDICTS, Claim, Reproduction
+from tflsim.reproduce.constructions import constructions
 from tflsim.reproduce.formulas import printed_formulas
+from tflsim.reproduce.gamma_star import gamma_star
 from tflsim.reproduce.index import index_report
+from tflsim.reproduce.linear_case import linear_case
 
 #: Items by name (``--only``), in the thesis's order.
 ITEMS: dict[str, Callable[..., Reproduction]] = {
     "example-3.1.1": example_3_1_1_phase_curves,
+    "constructions": constructions,
+    "linear-case": linear_case,
     "examples-3.5": examples_3_5,
     "unicycle": unicycle_circle,
     "car": car_indy,
     "hovercraft": hovercraft_ontario,
     "trailer": trailer_sinusoid,
+    "gamma-star": gamma_star,
     "formulas": printed_formulas,
 }
 
