@@ -7,7 +7,7 @@ from scipy.integrate import solve_ivp
 
 from controllers.analysis import involutive_closure
 from controllers.systems import example_3_5_1
-from tflsim.reproduce.cases import bracket_system, cases, rank
+from tflsim.reproduce.cases import bracket_system, cases, polynomial_witness, rank
 from tflsim.reproduce.flows import compose_flows, s_coordinates, symbolic_flow
 
 X = sp.Matrix(sp.symbols("x1:4", real=True))
@@ -65,3 +65,13 @@ def test_the_cases_have_one_dimensional_gamma_star_and_their_points_lie_on_it():
         assert case.n_star == 1
         residual = sp.lambdify([list(case.system.x)], list(case.rows))
         assert all(np.abs(residual(p)).max() < 1e-9 for p in case.points), case.name
+
+
+def test_the_polynomial_search_finds_a_known_solution_and_none_where_none_exists():
+    """bracket_a is solved by alpha = x4 (L_(ad_f^2 g) x4 = -1); in bracket_b every alpha with
+    L_g alpha = L_(ad_f g) alpha = 0 is a function of x2 - x4, so one vanishing on the x2-axis has
+    L_(ad_f^2 g) alpha = 0 at x0; the unicycle's fields are not polynomial."""
+    by_name = {c.name: c for c in cases()}
+    assert polynomial_witness(by_name["bracket_a"], degree=1) is True
+    assert polynomial_witness(by_name["bracket_b"]) is False
+    assert polynomial_witness(by_name["unicycle, y = x"]) is None

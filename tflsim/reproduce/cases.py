@@ -160,3 +160,41 @@ def cases(*, seed: int = 0) -> tuple[Case, ...]:
     out.append(make_case(bracket_system("bracket_b", x1 - x3**2 / 2), None, seed=seed))
     out.append(make_case(bracket_system("bracket_c", x1 - x3**3 / 6), None, seed=seed))
     return tuple(out)
+
+
+def polynomial_witness(case: Case, *, degree: int = 3, samples: int = 80, seed: int = 0) -> bool | None:
+    """Problem 3 at x0 searched by brute force, independently of the conditions: is there a polynomial
+    alpha of total degree <= ``degree`` with alpha = 0 on Gamma*, L_g L_f^k alpha = 0 identically for
+    k < r - 1 and L_g L_f^(r-1) alpha(x0) != 0 (relative degree r = n - n* at x0)? ``None`` where f or g
+    is not polynomial. Linear in alpha's coefficients: an identity is imposed at ``samples`` seeded
+    random points (a nonzero polynomial of this degree vanishes at all of them with probability zero),
+    vanishing on Gamma* at its sample points; found iff the functional at x0 is nonzero on the null space.
+    ``True`` is a constructed solution; ``False`` says none of that degree exists, not that none exists."""
+    x, f, g = case.system.x, case.system.f, case.system.g
+    if not all(e.is_polynomial(*x) for e in (*f, *g)):
+        return None
+    monomials = sorted(sp.itermonomials(list(x), degree), key=sp.default_sort_key)
+    chains = []  # chains[j][k] = L_g L_f^k m_j
+    for m in monomials:
+        lie, row = m, []
+        for _ in range(case.r):
+            row.append(lie_derivative(lie, g, x))
+            lie = lie_derivative(lie, f, x)
+        chains.append(row)
+    rng = np.random.default_rng(seed)
+    x0 = case.points[0]
+    box = x0 + rng.uniform(-1.0, 1.0, (samples, case.n))
+    H = sp.Matrix(case.rows)
+    rows_fn, jac_fn = numeric_function(H, x), numeric_function(H.jacobian(x), x)
+    # Enough points of Gamma* that a polynomial of this degree vanishing at all of them vanishes on it.
+    on_gamma = [project_onto_zero_set(rows_fn, jac_fn, p) for p in box[: 4 * (degree + 1)]]
+    values = [numeric_function(m, x) for m in monomials]
+    blocks = [np.array([[float(v(p)) for v in values] for p in on_gamma])]
+    for k in range(case.r - 1):
+        fns = [numeric_function(chains[j][k], x) for j in range(len(monomials))]
+        blocks.append(np.array([[float(fn(p)) for fn in fns] for p in box]))
+    constraints = np.vstack(blocks)
+    _, singular, vt = np.linalg.svd(constraints)
+    null = vt[int(np.sum(singular > 1e-9 * singular[0])) :]
+    functional = np.array([float(numeric_function(chains[j][-1], x)(x0)) for j in range(len(monomials))])
+    return bool(null.size and np.abs(null @ functional).max() > 1e-9 * max(1.0, float(np.abs(functional).max())))

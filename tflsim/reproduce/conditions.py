@@ -24,7 +24,7 @@ from controllers.lie import bracket, lie_derivative
 from controllers.synthesis import Y1, Y2, identically_zero
 from controllers.systems import example_3_1_1, example_3_5_1, vehicle_system
 from models import get_vehicle
-from tflsim.reproduce.cases import Case, at, cases, rank
+from tflsim.reproduce.cases import Case, at, cases, polynomial_witness, rank
 from tflsim.reproduce.claims import Claim, printed_claim, same
 from tflsim.reproduce.printed import parse
 
@@ -54,6 +54,11 @@ class Facts:
         return all(
             rank(at([*self.D, v], x, p)) == rank(at(self.D, x, p)) for v in pairs for p in (*self.on, *self.near)
         )
+
+    @functools.cached_property
+    def polynomial_witness(self) -> bool | None:
+        """:func:`tflsim.reproduce.cases.polynomial_witness` at x0 (reads nothing printed)."""
+        return polynomial_witness(self.case)
 
     def subspace(self, name: str, p: np.ndarray) -> np.ndarray:
         """A printed subspace by name at ``p``: inv_D, T_Gamma or D."""
@@ -152,7 +157,7 @@ def _local_claims(facts: list[Facts]) -> list[Claim]:
 
 def _theorem_claims(facts: list[Facts]) -> tuple[list[Claim], dict[str, float]]:
     """Theorem 3.3.3 (iff at x0), its proof's dimensions and indices, Corollaries 3.3.4 and 3.3.5."""
-    at_x0, on_all, cor_5, dims, rows = [], [], [], [], []
+    at_x0, on_all, cor_5, dims, rows, searched = [], [], [], [], [], []
     printed_x0 = [str(s) for s in parse("T12", {})]
     printed_all = [str(s) for s in parse("T15", {})]
     for fact in facts:
@@ -162,7 +167,10 @@ def _theorem_claims(facts: list[Facts]) -> tuple[list[Claim], dict[str, float]]:
         regular = len({fact.dim_inv_d(p) for p in (x0, *fact.near)}) == 1
         solvable = fact.solvable(x0)
         witness = case.alpha is not None and first_index(case) == case.r - 1
-        at_x0.append(regular and printed == solvable and (witness <= solvable))
+        # A polynomial solution found by brute force must be one the criterion calls solvable.
+        found = fact.polynomial_witness
+        searched.append((case.name, found))
+        at_x0.append(regular and printed == solvable and (witness <= solvable) and not (found and not solvable))
         everywhere = [
             fact.tlc(p, case.r - 1) and fact.outside(at(fact.fields[-1:], case.system.x, p)[:, 0], printed_all, p)
             for p in fact.on
@@ -170,7 +178,7 @@ def _theorem_claims(facts: list[Facts]) -> tuple[list[Claim], dict[str, float]]:
         constant = len({fact.dim_inv_d(p) for p in fact.on}) == 1
         on_all.append(constant and all(everywhere) == all(fact.solvable(p) for p in fact.on))
         full = all(fact.dim_inv_d(p) == int(parse("T16", _indices(case))) for p in fact.on)
-        cor_5.append((full, not any(fact.solvable(p) for p in fact.on)))
+        cor_5.append((full, not any(fact.solvable(p) for p in fact.on) and not found))
         dim_d, dim_inv = rank(at(fact.D, case.system.x, x0)), fact.dim_inv_d(x0)
         involutive = fact.involutive
         low = parse("T13", _indices(case))
@@ -194,7 +202,8 @@ def _theorem_claims(facts: list[Facts]) -> tuple[list[Claim], dict[str, float]]:
             "T12",
             "at x0 (inv D regular), (1) and (2) as printed vs Problem 3 solvable: "
             + "; ".join(rows)
-            + ". In bracket_b [g, ad_f g] = f* + ad_f^2 g: (1), (2) hold, yet every alpha with L_g alpha = "
+            + f". A polynomial alpha of degree <= 3 with relative degree n - n* at x0 (brute force): {searched}"
+            ". In bracket_b [g, ad_f g] = f* + ad_f^2 g: (1), (2) hold, yet every alpha with L_g alpha = "
             "L_(ad_f g) alpha = 0 near x0 is a function of x2 - x4 and vanishes on Gamma* only with zero "
             "differential, so L_(ad_f^2 g) alpha(x0) = 0; the proof's T_x M cap inv D = T_x Gamma* cap inv D "
             "fails there. (2) needs ad_f^(n-n*-1) g not in inv D + T Gamma*",
@@ -224,7 +233,8 @@ def _theorem_claims(facts: list[Facts]) -> tuple[list[Claim], dict[str, float]]:
         ),
         printed_claim(
             "T16",
-            f"(dim inv D = n on Gamma*, Problem 3 unsolvable at all its points): {cor_5} ({names})",
+            f"(dim inv D = n on Gamma*, Problem 3 unsolvable at all its points and no polynomial solution of degree "
+            f"<= 3 at x0): {cor_5} ({names}); the brute-force search (None: not polynomial) found {searched}",
             all(solved for full, solved in cor_5 if full) and any(full for full, _ in cor_5),
             "numeric ranks at points of Gamma*",
         ),
