@@ -169,14 +169,20 @@ def direct_sum_condition(
     return total == A.shape[0] and gamma_star.shape[1] + image.shape[1] == A.shape[0]
 
 
+def characteristic_matrix(A: np.ndarray, poles: Sequence[complex]) -> np.ndarray:
+    """p(A) (n, n) for the monic polynomial p whose roots are ``poles`` (conjugate pairs for complex ones)."""
+    coefficients = np.real(np.poly(np.asarray(poles, dtype=complex)))
+    degree = len(coefficients) - 1
+    return sum(c * np.linalg.matrix_power(A, degree - i) for i, c in enumerate(coefficients))
+
+
 def place(A: np.ndarray, b: np.ndarray, poles: Sequence[complex]) -> np.ndarray:
     """Ackermann's ``F`` (n,) with ``eig(A + b F) = poles`` for a controllable single-input pair (least squares
     otherwise, so the caller must verify the spectrum). ``poles``: n values, complex ones in conjugate pairs."""
     n = A.shape[0]
     if n == 0:
         return np.zeros(0)
-    coefficients = np.real(np.poly(np.asarray(poles, dtype=complex)))
-    polynomial = sum(c * np.linalg.matrix_power(A, n - i) for i, c in enumerate(coefficients))
+    polynomial = characteristic_matrix(A, poles)
     last_row = np.linalg.lstsq(krylov(A, b, columns=n).T, np.eye(n)[:, -1], rcond=None)[0]
     return -last_row @ polynomial
 
@@ -246,8 +252,7 @@ def transverse_feedback(
     if c is None:
         return None
     r = A.shape[0] - gamma_star.shape[1]
-    coefficients = np.real(np.poly(np.asarray(poles, dtype=complex)))
-    polynomial = sum(k * np.linalg.matrix_power(A, r - i) for i, k in enumerate(coefficients))
+    polynomial = characteristic_matrix(A, poles)
     gain = c @ np.linalg.matrix_power(A, r - 1) @ np.asarray(b, dtype=float).reshape(-1)
     return TransverseFeedback(c=c, F=-(c @ polynomial) / gain, relative_degree=r)
 

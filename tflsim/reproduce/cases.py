@@ -113,6 +113,13 @@ def make_case(system: System, alpha: sp.Expr | None, *, count: int = 4, radius: 
     return Case(system.name, system, tuple(rows), np.array(points), alpha)
 
 
+def near_points(case: Case, count: int, spread: float, seed: int) -> np.ndarray:
+    """(count, n) points within ``spread`` of the case's points of Gamma* (seeded)."""
+    rng = np.random.default_rng(seed)
+    base = case.points[rng.integers(len(case.points), size=count)]
+    return base + rng.uniform(-spread, spread, base.shape)
+
+
 def constructed_alpha(case: Case) -> sp.Expr:
     """Theorem 3.1.4's output (3.5), alpha = s_{n*+1}, for n* = 1: the inverse of the map (3.4) with
     v_1 = f*, flowed first, then ad_f^(r-1) g, ..., g, from x0 = ``case.points[0]`` (rounded)."""

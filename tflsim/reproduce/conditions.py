@@ -24,7 +24,7 @@ from controllers.lie import bracket, lie_derivative
 from controllers.synthesis import Y1, Y2, identically_zero
 from controllers.systems import example_3_1_1, example_3_5_1, vehicle_system
 from models import get_vehicle
-from tflsim.reproduce.cases import Case, at, cases, polynomial_witness, rank
+from tflsim.reproduce.cases import Case, at, cases, near_points, polynomial_witness, rank
 from tflsim.reproduce.claims import Claim, printed_claim, same
 from tflsim.reproduce.printed import parse
 
@@ -35,9 +35,8 @@ class Facts:
 
     def __init__(self, case: Case, *, near: int, seed: int) -> None:
         self.case, x = case, case.system.x
-        rng = np.random.default_rng(seed)
         self.on = case.points
-        self.near = self.on[rng.integers(len(self.on), size=near)] + rng.uniform(-0.1, 0.1, (near, case.n))
+        self.near = near_points(case, near, 0.1, seed)
         self.fields = case.adjoints(case.r)  # g .. ad_f^(r-1) g
         self.D = self.fields[: case.r - 1]
         self.closure = involutive_closure(self.D, x, np.vstack([self.on, self.near])) if self.D else []
@@ -170,13 +169,15 @@ def _theorem_claims(facts: list[Facts]) -> tuple[list[Claim], dict[str, float]]:
         # A polynomial solution found by brute force must be one the criterion calls solvable.
         found = fact.polynomial_witness
         searched.append((case.name, found))
-        at_x0.append(regular and printed == solvable and (witness <= solvable) and not (found and not solvable))
+        if regular:  # the theorem's hypothesis; a case outside it says nothing about the theorem
+            at_x0.append(printed == solvable and (witness <= solvable) and not (found and not solvable))
         everywhere = [
             fact.tlc(p, case.r - 1) and fact.outside(at(fact.fields[-1:], case.system.x, p)[:, 0], printed_all, p)
             for p in fact.on
         ]
         constant = len({fact.dim_inv_d(p) for p in fact.on}) == 1
-        on_all.append(constant and all(everywhere) == all(fact.solvable(p) for p in fact.on))
+        if constant:  # the corollary's hypothesis
+            on_all.append(all(everywhere) == all(fact.solvable(p) for p in fact.on))
         full = all(fact.dim_inv_d(p) == int(parse("T16", _indices(case))) for p in fact.on)
         cor_5.append((full, not any(fact.solvable(p) for p in fact.on) and not found))
         dim_d, dim_inv = rank(at(fact.D, case.system.x, x0)), fact.dim_inv_d(x0)
@@ -207,13 +208,14 @@ def _theorem_claims(facts: list[Facts]) -> tuple[list[Claim], dict[str, float]]:
             "L_(ad_f g) alpha = 0 near x0 is a function of x2 - x4 and vanishes on Gamma* only with zero "
             "differential, so L_(ad_f^2 g) alpha(x0) = 0; the proof's T_x M cap inv D = T_x Gamma* cap inv D "
             "fails there. (2) needs ad_f^(n-n*-1) g not in inv D + T Gamma*",
-            all(at_x0),
+            bool(at_x0) and all(at_x0),
             "numeric ranks at x0; inv D by controllers.analysis.involutive_closure",
         ),
         printed_claim(
             "T13",
             f"dimensions {'; '.join(r.split(', printed')[0] for r in rows)}: D has n - n* - 1 independent fields, "
-            "so the involutive case is dim inv D = n - n* - 1 and otherwise dim inv D >= n - n*",
+            "so the involutive case is dim inv D = n - n* - 1 and otherwise dim inv D >= n - n* (the printed lower "
+            "bound n - n* - 2 holds, one below what is attained; its case split is off by one)",
             all(dims),
             "numeric ranks at x0",
         ),
@@ -228,7 +230,7 @@ def _theorem_claims(facts: list[Facts]) -> tuple[list[Claim], dict[str, float]]:
         printed_claim(
             "T15",
             f"(1), (2) as printed at every point of Gamma* vs Problem 3 solvable at each: agree {on_all} ({names})",
-            all(on_all),
+            bool(on_all) and all(on_all),
             "numeric ranks at points of Gamma*",
         ),
         printed_claim(

@@ -15,7 +15,7 @@ import sympy as sp
 from controllers.analysis import numeric_function
 from controllers.lie import ad, lie_derivative
 from controllers.synthesis import identically_zero
-from tflsim.reproduce.cases import Case, cases, rank
+from tflsim.reproduce.cases import Case, cases, near_points, rank
 from tflsim.reproduce.claims import Claim, Reproduction, claims_panel, printed_claim, same
 from tflsim.reproduce.conditions import condition_claims
 from tflsim.reproduce.flows import compose_flows
@@ -37,13 +37,6 @@ def normal_form_fields(case: Case) -> tuple[list[sp.Matrix], list[sp.Expr]]:
     for _ in range(r - 1):
         lambdas.append(lie_derivative(lambdas[-1], f_tilde, x))
     return fields, lambdas
-
-
-def _near(case: Case, count: int, spread: float, seed: int) -> np.ndarray:
-    """(count, n) points within ``spread`` of Case's points of Gamma* (seeded)."""
-    rng = np.random.default_rng(seed)
-    base = case.points[rng.integers(len(case.points), size=count)]
-    return base + rng.uniform(-spread, spread, base.shape)
 
 
 def _construction_case(
@@ -83,7 +76,7 @@ def _construction_case(
 def _construction_claims(chosen: list[Case], *, samples: int, seed: int) -> tuple[list[Claim], dict[str, float]]:
     i_symbol = sp.Symbol("i")
     sign_of, phi_signs = parse("T1", {"i": i_symbol}), parse("T2", {})
-    results = [_construction_case(c, sign_of, i_symbol, phi_signs, _near(c, samples, 0.1, seed)) for c in chosen]
+    results = [_construction_case(c, sign_of, i_symbol, phi_signs, near_points(c, samples, 0.1, seed)) for c in chosen]
     duality, landing, ranks = (list(v) for v in zip(*results))
     numbers = {f"phi_distance_{c.name}": d for c, d in zip(chosen, landing)}
     names = ", ".join(c.name for c in chosen)
