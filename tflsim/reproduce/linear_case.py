@@ -159,10 +159,11 @@ def outcomes(case: Case, *, probes: int, seed: int) -> Outcomes:
         vanishes = np.max(np.abs(c @ V), initial=0.0) < 1e-9 and max(degree[:-1], default=0.0) < 1e-9
         problem_2 = vanishes and degree[-1] > 1e-9 and linear.stabilizes(A + np.outer(b, solution.F), V, poles=poles)[0]
     holds = linear.sum_condition(A, b, V, columns=case.size("L5") + 1)
-    top = case.size("L11")
-    image = linear.column_space(linear.krylov(A, b, columns=top + 1))
+    columns = linear.krylov(A, b, columns=case.size("L11") + 1)  # (3.11)'s printed range
+    image = linear.column_space(columns)
     meets = V.shape[1] + image.shape[1] > linear.span_sum(V, image).shape[1]
-    single = any(linear.contains(V, v[:, None]) for v in linear.krylov(A, b, columns=top + 1).T)
+    single = any(linear.contains(V, v[:, None]) for v in columns.T)
+    derived_range = linear.column_space(linear.krylov(A, b, columns=r))  # Im[b .. A^(n-n*-1) b], r = n - n*
     fields = _bracket_fields(tuple(map(tuple, case.A.tolist())), tuple(case.b.tolist()), r)
     return Outcomes(
         wonham=linear.wonham_condition(A, b, V, columns=case.size("L4") + 1),
@@ -175,7 +176,7 @@ def outcomes(case: Case, *, probes: int, seed: int) -> Outcomes:
         tlc=linear.span_sum(V, fields).shape[1] == n,
         problem_2=bool(problem_2),
         intersection=(not meets) if holds else None,
-        krylov_dimension=(image.shape[1] == case.size("L12")) if holds else None,
+        krylov_dimension=(derived_range.shape[1] == case.size("L12")) if holds else None,
         larger_krylov=linear.column_space(linear.krylov(A, b, columns=n)).shape[1] > r,
         combination_only=meets and not single,
     )
