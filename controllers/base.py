@@ -27,6 +27,9 @@ class ControlOutput(NamedTuple):
       singular: the law was undefined here (input coefficient ~ 0, outside the path's
         tube, past an open path's end, or the state outside its valid set).
       xi: transverse coordinates ``(alpha, L_f alpha, ...)`` where the law has them, else ().
+      solve_time: wall time (s) of the optimisation solved for this decision (a model predictive
+        controller at a solve); NaN where none was.
+      solve_failed: that optimisation failed or did not converge (its plan was not used).
     """
 
     u: float
@@ -34,6 +37,13 @@ class ControlOutput(NamedTuple):
     saturated: bool
     singular: bool
     xi: tuple[float, ...] = ()
+    solve_time: float = math.nan
+    solve_failed: bool = False
+
+
+class MissingExtraError(ImportError, ValueError):
+    """An optional dependency is not installed; the message names the extra that brings it (a
+    ValueError too: asking for what is not installed is refused like any unknown name)."""
 
 
 def require_positive(**values: float) -> None:
@@ -57,12 +67,33 @@ class Controller:
     is_tfl: bool = False
     #: Vehicle names the law applies to; ``None``: every vehicle.
     applies_to: tuple[str, ...] | None = None
+    #: The optional dependencies it needs: (extra of ``pip install 'tflsim[extra]'``, module it brings).
+    needs: tuple[str, str] | None = None
+
+    @classmethod
+    def available(cls) -> bool:
+        """Whether what the controller needs is installed (:attr:`needs`), without importing it."""
+        if cls.needs is None:
+            return True
+        import importlib.util
+
+        return importlib.util.find_spec(cls.needs[1]) is not None
+
+    @classmethod
+    def require_available(cls) -> None:
+        """Raise :class:`MissingExtraError`, naming the extra to install, where :meth:`available` is False."""
+        if not cls.available():
+            extra, module = cls.needs
+            raise MissingExtraError(
+                f"controller {cls.name!r} needs {module}, which is not installed: pip install 'tflsim[{extra}]'"
+            )
 
     @classmethod
     def describe(cls) -> dict[str, object]:
         """The controller in plain values (``tflsim list controllers --json``): its registry name,
-        whether it is a TFL solution, and the first line of its docstring."""
-        return {"name": cls.name, "tfl": cls.is_tfl, "summary": (cls.__doc__ or "").strip().splitlines()[0]}
+        whether it is a TFL solution, the first line of its docstring and the extra it needs (or None)."""
+        summary = (cls.__doc__ or "").strip().splitlines()[0]
+        return {"name": cls.name, "tfl": cls.is_tfl, "summary": summary, "extra": cls.needs and cls.needs[0]}
 
     def __init__(self, vehicle: Vehicle, path: Path) -> None:
         self.vehicle = vehicle
@@ -98,7 +129,15 @@ class Controller:
         raw, singular, xi = self._law(x, t)
         return self.saturate(raw, singular, xi)
 
-    def saturate(self, raw: float, singular: bool, xi: tuple[float, ...] = ()) -> ControlOutput:
+    def saturate(
+        self,
+        raw: float,
+        singular: bool,
+        xi: tuple[float, ...] = (),
+        *,
+        solve_time: float = math.nan,
+        solve_failed: bool = False,
+    ) -> ControlOutput:
         """Clip ``raw`` to the actuator limit; NaN becomes 0 and is flagged singular.
 
         Where the law's input coefficient vanishes, ``raw`` is +-inf and ``u`` the limit.
@@ -107,6 +146,6 @@ class Controller:
         the run with a reason rather than act on an undefined law.
         """
         if math.isnan(raw):
-            return ControlOutput(0.0, raw, True, True, xi)
+            return ControlOutput(0.0, raw, True, True, xi, solve_time, solve_failed)
         u = min(max(raw, -self.limit), self.limit)
-        return ControlOutput(u, raw, u != raw, singular, xi)
+        return ControlOutput(u, raw, u != raw, singular, xi, solve_time, solve_failed)

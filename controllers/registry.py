@@ -7,6 +7,7 @@ import inspect
 
 from controllers.base import Controller
 from controllers.lqr import LQR
+from controllers.mpc import ModelPredictive
 from controllers.pure_pursuit import PurePursuit
 from controllers.stanley import Stanley
 from controllers.tfl import TFLController
@@ -15,7 +16,7 @@ from models import Vehicle
 from paths import Path
 
 CONTROLLERS: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (TFLController, PurePursuit, Stanley, LQR, TrajectoryTracking)
+    cls.name: cls for cls in (TFLController, PurePursuit, Stanley, LQR, TrajectoryTracking, ModelPredictive)
 }
 
 
@@ -40,11 +41,18 @@ def suggest_controller(name: str) -> str:
 
 
 def make_controller(name: str, vehicle: Vehicle, path: Path, **options) -> Controller:
-    """Controller ``name`` for ``vehicle`` on ``path``; ``options`` are the controller's keyword arguments."""
+    """Controller ``name`` for ``vehicle`` on ``path``; ``options`` are the controller's keyword arguments.
+
+    Raises:
+      UnknownControllerError: no controller of that name.
+      controllers.base.MissingExtraError: it needs an extra that is not installed (the message names it).
+      ValueError: an option it does not have, or a bad value.
+    """
     try:
         cls = CONTROLLERS[name]
     except KeyError:
         raise UnknownControllerError(suggest_controller(name)) from None
+    cls.require_available()
     accepted = [p.name for p in inspect.signature(cls.__init__).parameters.values() if p.kind is p.KEYWORD_ONLY]
     for key in options:
         if key not in accepted:

@@ -131,6 +131,10 @@ class VehicleSpec:
         (``tflsim analyze``'s default).
       state_bounds: state name -> (lower, upper) parameter names or numbers;
         outside them the model is invalid (the car's steering angle).
+      operating_bounds: linear expression in the state names (as in ``joint_positions``) ->
+        (lower, upper) parameter names or numbers: limits the model is valid beyond but the vehicle
+        must not cross (the 1-trailer's hitch angle: jackknife). A controller that plans keeps them
+        with the state bounds (:meth:`Vehicle.linear_bounds`); the simulator does not enforce them.
       approximate_relative_degree: where the path constraint has no relative degree on the path
         (TFL is not solvable), the relative degree of the approximate law used instead (the
         1-trailer's 3, Remark 4.4.2); ``None``: TFL applies as it is.
@@ -155,6 +159,7 @@ class VehicleSpec:
     on_path: Callable[[Mapping[str, float], tuple[float, float], float, float], tuple[float, ...]]
     analysis_path: str
     state_bounds: Mapping[str, tuple[str, str]] = field(default_factory=dict)
+    operating_bounds: Mapping[str, tuple[str | float, str | float]] = field(default_factory=dict)
     approximate_relative_degree: int | None = None
 
     @property
@@ -322,6 +327,30 @@ class Vehicle:
                 lo, hi = self.spec.state_bounds[s.name]
                 lower[i], upper[i] = self._value(lo), self._value(hi)
         return lower, upper
+
+    def linear_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every bound on the state as ``lower <= C x <= upper``: the state bounds, then the operating
+        bounds (:attr:`VehicleSpec.operating_bounds`).
+
+        Returns:
+          C (k, n), lower (k,) and upper (k,), in the states' units.
+        """
+        import numpy as np
+
+        from models.linear import linear_form
+
+        rows, lower, upper = [], [], []
+        bounded = {**self.spec.state_bounds, **self.spec.operating_bounds}
+        for expression, (lo, hi) in bounded.items():
+            try:
+                coefficients, offset = linear_form(expression, self.spec.state_names)
+            except ValueError as error:
+                raise ValueError(f"{self.name}: bounded expression {expression!r}: {error}") from None
+            rows.append([coefficients[s] for s in self.spec.state_names])
+            lower.append(self._value(lo) - offset)
+            upper.append(self._value(hi) - offset)
+        matrix = np.array(rows, dtype=float).reshape(-1, self.n)
+        return matrix, np.array(lower, dtype=float), np.array(upper, dtype=float)
 
     def _value(self, ref: str | float) -> float:
         if isinstance(ref, str):

@@ -66,6 +66,8 @@ TRAILER = VehicleSpec(
         # degenerate): the range keeps a hundredfold from it.
         Parameter("L", 10.0, "m", "hitch-to-trailer-axle length", lower=1e-3, lower_open=False),
         Parameter("u_max", 5.0, "rad/s", "tractor yaw-rate limit |u|", lower=0.0),
+        # At a right angle the trailer is pushed sideways: past it the rig folds (jackknifes).
+        Parameter("max_hitch", math.pi / 2, "rad", "hitch-angle limit |x3 - x4| (jackknife)", lower=0.0, upper=math.pi),
     ),
     dynamics=dynamics,
     mjcf="trailer.xml",
@@ -85,4 +87,5 @@ TRAILER = VehicleSpec(
     analysis_path="sine",
     # Its path constraint has no relative degree on the path (Corollary 3.3.5): the law of Remark 4.4.2.
     approximate_relative_degree=3,
+    operating_bounds={"x3 - x4": ("-max_hitch", "max_hitch")},
 )

@@ -48,3 +48,20 @@ def offscreen_gl() -> None:
         if os.environ.get("CI"):
             pytest.fail(message)
         pytest.skip(message)
+
+
+def require_module(module: str, extra: str) -> None:
+    """Skip (fail under CI, which installs every extra) a test that needs ``module``, in one line."""
+    import importlib.util
+
+    if importlib.util.find_spec(module) is None:
+        message = f"NOT RUN: needs {module}: pip install 'tflsim[{extra}]'"
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
+
+
+@pytest.fixture
+def casadi_installed() -> None:
+    """The model predictive controller's CasADi (the extra ``mpc``)."""
+    require_module("casadi", "mpc")

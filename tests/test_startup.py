@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 from controllers.numeric_law import numeric_law
 from controllers.synthesis import abstract_law
 from models import VEHICLES
-from models.state_map import linear_form
+from models.linear import linear_form
 from paths.fitting import spline_through
 from tflsim.cache import kept_function
 

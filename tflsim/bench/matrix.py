@@ -108,7 +108,9 @@ def default_matrix(
     """The cases of a matrix; every vehicle on its :data:`BENCH_PATHS` with every applicable controller.
 
     Args:
-      vehicles, paths, controllers: restrict the matrix (paths apply to every vehicle).
+      vehicles, paths, controllers: restrict the matrix (paths apply to every vehicle). Without
+        ``controllers``, every registered controller whose extra is installed
+        (:meth:`controllers.Controller.available`: ``mpc`` with ``tflsim[mpc]``).
       scenarios: default :data:`DEFAULT_SCENARIOS`. seeds: default 0, 1, 2 (non-negative).
       quick: a first look: the unicycle and the car on their closed tracks, TFL, pure pursuit
         and tracking, with and without a stall, seed 0, 10 s each (what is given still wins).
@@ -130,7 +132,7 @@ def default_matrix(
         known = BENCH_PATHS.get(vehicle_name, (vehicle.spec.analysis_path,))
         vehicle_paths = paths or (known[-1:] if quick else known)
         for path in vehicle_paths:
-            for controller in controllers or list(CONTROLLERS):
+            for controller in controllers or [name for name, cls in CONTROLLERS.items() if cls.available()]:
                 if controller in CONTROLLERS and not applicable(controller, vehicle):
                     continue
                 for scenario in scenarios:
@@ -144,6 +146,7 @@ def check_names(cases: Iterable[Case]) -> None:
 
     Raises:
       ParameterError, PathError, UnknownControllerError, ScenarioError: the first unknown name.
+      MissingExtraError: a controller whose extra is not installed.
     """
     cases = list(cases)
     for name in {c.vehicle for c in cases}:
@@ -153,6 +156,7 @@ def check_names(cases: Iterable[Case]) -> None:
     for name in {c.controller for c in cases}:
         if name not in CONTROLLERS:
             raise UnknownControllerError(suggest_controller(name))
+        CONTROLLERS[name].require_available()
     for spec in {c.scenario for c in cases}:
         get_scenario(spec)
 

@@ -22,6 +22,8 @@ PRINTED_METRICS = (
     "steps_per_s",
     "tolerance_m",
 )
+#: Printed after them where the controller solved optimisations (model predictive control).
+SOLVE_METRICS = ("solves", "solver_failures", "solve_ms_median", "solve_ms_p99", "solve_ms_max", "realtime_factor")
 
 
 @contextlib.contextmanager
@@ -48,6 +50,7 @@ def progress_bar(*, enabled: bool, label: str) -> Iterator[Callable[[float], Non
 
 
 def print_metrics(values: Mapping[str, float]) -> None:
-    """Print :data:`PRINTED_METRICS` of ``values``, one a line."""
-    for key in PRINTED_METRICS:
+    """Print :data:`PRINTED_METRICS` of ``values``, one a line, and :data:`SOLVE_METRICS` where there
+    were solves."""
+    for key in PRINTED_METRICS + (SOLVE_METRICS if values.get("solves") else ()):
         print(f"  {key:22s} {values[key]:.6g}")

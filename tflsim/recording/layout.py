@@ -13,7 +13,9 @@ Entity paths (``sim_time`` is the timeline):
 ``plots/speed``             output point speed, m/s
 ``plots/heading_error``     rad
 ``plots/transverse``        xi_1 .. xi_r of TFL laws
+``plots/solve_time``        wall time of each optimisation of the controller, ms (MPC)
 ``data/columns``            every other series of the result (names in the properties)
+``data/solves``             the controller's optimisations: time s, wall time s, failed (MPC)
 ==========================  ======================================================
 """
 
@@ -30,5 +32,8 @@ PLOTS = {
 }
 TRANSVERSE = "plots/transverse"
 COLUMNS = "data/columns"
+SOLVE_TIME = "plots/solve_time"
+#: :attr:`tflsim.sim.result.Result.solves`, three scalars a solve (only where the controller solves).
+SOLVES = "data/solves"
 #: Result fields (1-D) packed into :data:`COLUMNS`, before the state and output point.
 PACKED = ("times", "progress", "path_s", "max_slip", "saturated", "singular")  # times: the timeline keeps ns

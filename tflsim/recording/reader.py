@@ -13,7 +13,7 @@ from pathlib import Path as FilePath
 import numpy as np
 from rerun.chunk import RrdReader
 
-from tflsim.recording.layout import COLUMNS, FORMAT_VERSION, PACKED, PLOTS, TIMELINE, TRANSVERSE
+from tflsim.recording.layout import COLUMNS, FORMAT_VERSION, PACKED, PLOTS, SOLVES, TIMELINE, TRANSVERSE
 from tflsim.sim.result import Result
 
 
@@ -103,6 +103,11 @@ def read_recording(rrd: str | os.PathLike[str]) -> Recording:
     for name, values in (("times", times), ("xi", xi), ("columns", packed), *series.items()):
         if len(values) != rows:
             raise RecordingError(f"{rrd}: {name} has {len(values)} rows, the run had {rows}; the file is truncated")
+    solves = np.zeros((0, 3))
+    if outcome.get("solves"):
+        solves = _series(chunks.get("/" + SOLVES) or _missing(rrd, SOLVES), 3)[1]
+        if len(solves) != outcome["solves"]:
+            raise RecordingError(f"{rrd}: {len(solves)} solves, the run had {outcome['solves']}; the file is truncated")
     column = {name: packed[:, i] for i, name in enumerate(names)}
     n = outcome["n"]
     result = Result(
@@ -127,6 +132,7 @@ def read_recording(rrd: str | os.PathLike[str]) -> Recording:
         reason=outcome["reason"],
         wall_time=outcome["wall_time"],
         tube_radius=outcome["tube_radius"],
+        solves=solves,
     )
     run = chunks.get("/__properties/run", [])
     properties = {} if not run else {k: _property(run, k) for k in run[-1].schema.names if not k.startswith("rerun.")}

@@ -26,7 +26,17 @@ import rerun.blueprint as rrb
 from models import Vehicle, VehiclePhysics
 from paths import Path
 from tflsim.atomic import atomic_output, dumps_strict, interrupts_held
-from tflsim.recording.layout import APPLICATION_ID, COLUMNS, FORMAT_VERSION, PACKED, PLOTS, TIMELINE, TRANSVERSE
+from tflsim.recording.layout import (
+    APPLICATION_ID,
+    COLUMNS,
+    FORMAT_VERSION,
+    PACKED,
+    PLOTS,
+    SOLVE_TIME,
+    SOLVES,
+    TIMELINE,
+    TRANSVERSE,
+)
 from tflsim.recording.outline import vehicle_outlines
 from tflsim.sim.result import Result
 
@@ -240,7 +250,19 @@ class RecordingWriter:
                 "status": run.status,
                 "reason": run.reason,
                 "wall_time": run.wall_time,
+                "solves": len(run.solves),
             }
+            if len(run.solves):
+                solve_times = [rr.TimeColumn(TIMELINE, duration=run.solves[:, 0])]
+                rr.send_columns(
+                    SOLVE_TIME,
+                    indexes=solve_times,
+                    columns=rr.Scalars.columns(scalars=run.solves[:, 1] * 1e3),
+                    recording=self.rec,
+                )
+                packed = rr.Scalars.columns(scalars=run.solves.reshape(-1))
+                packed = packed.partition(lengths=np.full(len(run.solves), 3))
+                rr.send_columns(SOLVES, indexes=solve_times, columns=packed, recording=self.rec)
             if self.properties:
                 self.rec.send_property("run", rr.AnyValues(**{k: str(v) for k, v in self.properties.items()}))
             # Last, after everything else is on disk, so a file cut short lacks it and is refused.

@@ -219,6 +219,7 @@ def simulate(
     rollout.log = RowLog(vehicle.n, on_chunk=stream, keep=keep_rows)
     controller.reset()
     status, reason = "ok", ""
+    solves: list[tuple[float, float, float]] = []  # (t, wall s, failed) of the controller's optimisations
     start = time.perf_counter()
     while True:
         t = rollout.t
@@ -236,6 +237,8 @@ def simulate(
         if measured is rollout.x:  # no measurement noise: the loop's projection is the controller's too
             controller.offer_projection(rollout.projection, rollout.y)
         out = controller.control(measured, t)
+        if not math.isnan(out.solve_time):
+            solves.append((t, out.solve_time, float(out.solve_failed)))
         if out.singular:
             status, reason = "failed", rules.reason(rules.SINGULAR, t=t)
             rollout.record(math.nan, saturated=out.saturated, singular=True, xi=out.xi)
@@ -261,6 +264,7 @@ def simulate(
         reason=reason,
         wall_time=wall,
         previous=None if keep_rows or stream is None else stream.previous_before_last,
+        solves=np.array(solves).reshape(-1, 3),
     )
 
 

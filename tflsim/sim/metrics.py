@@ -55,7 +55,8 @@ def metrics(result: Result, *, tolerance: float | None = None) -> dict[str, floa
       ``u_rms``; ``saturated_steps``; ``singular_steps``; ``max_lateral_slip_mps`` (the largest velocity
       error of the constraint servos: no-slip and, where the speed is servoed, speed; 0 for ode);
       ``steps_per_s`` (control steps per wall-clock second); ``tolerance_m``, the convergence
-      tolerance used.
+      tolerance used; and of the controller's optimisations (:func:`solve_metrics`): ``solves``,
+      ``solver_failures``, ``solve_ms_median``, ``solve_ms_p99``, ``solve_ms_max``, ``realtime_factor``.
     """
     accumulator = MetricsAccumulator(tolerance=tolerance)
     accumulator.add(result)
@@ -159,4 +160,31 @@ class MetricsAccumulator:
             "max_lateral_slip_mps": self.max_slip,
             "steps_per_s": n / run.wall_time if run.wall_time > 0 else math.nan,
             "tolerance_m": self.tolerance,
+            **solve_metrics(run.solves),
         }
+
+
+def solve_metrics(solves: np.ndarray) -> dict[str, float]:
+    """The cost of a controller's optimisations (:attr:`Result.solves`, (m, 3): time s, wall time s,
+    failed).
+
+    Returns:
+      ``solves`` (count), ``solver_failures`` (failed or not converged), ``solve_ms_median``,
+      ``solve_ms_p99``, ``solve_ms_max`` (wall time a solve, ms, over all of them) and
+      ``realtime_factor``: the 99th-percentile solve time over the solve period (the median time
+      between solves); above 1 the controller could not keep its period in real time on this
+      machine. NaN where there are no solves (or, for the factor, fewer than two).
+    """
+    solves = np.asarray(solves, dtype=float).reshape(-1, 3)
+    wall_ms = solves[:, 1] * 1e3
+    count = len(solves)
+    p99 = float(np.percentile(wall_ms, 99)) if count else math.nan
+    period = float(np.median(np.diff(solves[:, 0]))) if count > 1 else math.nan
+    return {
+        "solves": count,
+        "solver_failures": int(np.sum(solves[:, 2] != 0)),
+        "solve_ms_median": float(np.median(wall_ms)) if count else math.nan,
+        "solve_ms_p99": p99,
+        "solve_ms_max": float(np.max(wall_ms)) if count else math.nan,
+        "realtime_factor": p99 / (period * 1e3) if period > 0 else math.nan,
+    }

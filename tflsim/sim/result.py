@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -32,6 +32,8 @@ class Result:
       started_on_path: the run started on Gamma* (its largest error is the invariance error).
       status: ``"ok"`` or ``"failed"``; reason: why the run ended. wall_time: s.
       tube_radius: the path's tube radius, m (the scale of :func:`tflsim.sim.metrics.convergence_tolerance`).
+      solves: (m, 3) the controller's optimisations (a model predictive controller's): time (s), wall
+        time (s) and 1 where the solve failed or did not converge, else 0; (0, 3) for other controllers.
     """
 
     times: np.ndarray
@@ -55,6 +57,7 @@ class Result:
     reason: str
     wall_time: float
     tube_radius: float = math.nan
+    solves: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
 def motion_series(
@@ -163,11 +166,13 @@ def build_result(
     extra_row: tuple | None = None,
     previous: tuple[float, np.ndarray] | None = None,
     tangents: np.ndarray | None = None,
+    solves: np.ndarray | None = None,
 ) -> Result:
     """A :class:`Result` from a run's :class:`RowLog` (and one more row, e.g. an episode's current
     state); the motion series come from the output points (``previous``: the (time, output point)
     of the row before, when the log is a later chunk of a run; ``tangents``: (k, 2) the path's unit
-    tangents at the rows' closest points where known, NaN elsewhere)."""
+    tangents at the rows' closest points where known, NaN elsewhere; ``solves``: the run's
+    optimisations, as :attr:`Result.solves`)."""
     table = log.table()
     if extra_row is not None:
         extra = RowLog(log.n)
@@ -205,6 +210,7 @@ def build_result(
         reason=reason,
         wall_time=wall_time,
         tube_radius=path.tube_radius,
+        solves=np.zeros((0, 3)) if solves is None else np.asarray(solves, dtype=float).reshape(-1, 3),
     )
 
 
