@@ -8,6 +8,8 @@ thesis's) once round the Toronto Indy circuit (``indy``, the thesis's 38-knot
 spline) on the ideal model, starting 1 m to the left of the path, with the input
 held over 5 ms steps (RK4), and reports the RMS and largest cross-track error of
 the rear axle after the first 10 s. TFL at the thesis's gains is the reference row.
+Model predictive control (``mpc``, where CasADi is installed) is swept one option at a time about
+its defaults (horizon, error scale, input weight, terminal weight), with its median solve time.
 """
 
 from __future__ import annotations
@@ -17,13 +19,15 @@ import math
 import numpy as np
 from common import machine
 
-from controllers import make_controller
+from controllers import CONTROLLERS, make_controller
 from models import get_vehicle
 from paths import get_path
 from tflsim.sim.ideal import sampled_run
 
 
-def lap_errors(controller_name: str, options: dict, *, dt: float = 0.005) -> tuple[float, float, bool]:
+def lap_errors(controller_name: str, options: dict, *, dt: float = 0.005) -> tuple[float, float, bool, str]:
+    """RMS and largest error after 10 s (m), whether the run failed, and a note on its cost
+    (the median solve time of a controller that solves optimisations)."""
     car = get_vehicle("car")
     path = get_path("indy")
     controller = make_controller(controller_name, car, path, **options)
@@ -42,7 +46,12 @@ def lap_errors(controller_name: str, options: dict, *, dt: float = 0.005) -> tup
             errors.append(hint.distance)
     failed |= done < steps  # the state stopped being finite
     e = np.array(errors) if errors else np.array([np.inf])
-    return float(np.sqrt(np.mean(e**2))), float(np.max(np.abs(e))), failed
+    solves = getattr(controller, "solves", None)
+    cost = ""
+    if solves:
+        failures = sum(not ok for _, _, ok, _ in solves)
+        cost = f"solve {1e3 * np.median([wall for _, wall, _, _ in solves]):.1f} ms median, {failures} failed"
+    return float(np.sqrt(np.mean(e**2))), float(np.max(np.abs(e))), failed, cost
 
 
 SWEEPS = [
@@ -51,6 +60,10 @@ SWEEPS = [
     ("stanley", "gain", [0.1, 0.25, 0.5, 1.0, 2.5, 5.0]),
     ("lqr", "max_error", [0.1, 0.2, 0.3, 0.5, 1.0, 3.0]),
     ("tracking", "length_scale", [3.0, 4.0, 5.0, 7.0, 10.0, 20.0]),
+    ("mpc", "horizon", [0.5, 1.0, 2.0]),
+    ("mpc", "max_error", [0.05, 0.2, 1.0]),
+    ("mpc", "input_weight", [0.01, 0.1, 1.0]),
+    ("mpc", "terminal_weight", [0.1, 1.0, 10.0]),
 ]
 
 
@@ -64,13 +77,17 @@ def main() -> None:
         "|---|---|---|---|---|---|",
     ]
     for name, parameter, values in SWEEPS:
+        if not CONTROLLERS[name].available():
+            rows.append(f"| {name} | {parameter} | - | - | - | not run: its extra is not installed |")
+            continue
         results = []
         for value in values:
-            rms, worst, failed = lap_errors(name, {parameter: value})
-            results.append((rms, value, worst, failed))
+            rms, worst, failed, cost = lap_errors(name, {parameter: value})
+            results.append((rms, value, worst, failed, cost))
         best = min(results, key=lambda r: (r[3], r[0]))
-        for rms, value, worst, failed in results:
+        for rms, value, worst, failed, cost in results:
             note = "failed (steering limit or divergence)" if failed else ("best" if (rms, value) == best[:2] else "")
+            note = "; ".join(filter(None, [note, cost]))
             rows.append(f"| {name} | {parameter} | {value} | {rms:.4f} | {worst:.4f} | {note} |")
     print("\n".join(rows))
 

@@ -17,7 +17,7 @@ terminal cost          ``terminal_weight ((e_c / E)^2 + (e_l / E)^2 + (tau N . d
 constraints            ``|u| <= u_max``; the vehicle's linear state bounds
                        (:meth:`models.Vehicle.linear_bounds`: the car's steering angle, the
                        1-trailer's hitch angle); ``|e_c| <`` the path's tube radius;
-                       ``0 <= w <= 2 V``; ``s`` within the path (an open path's end)
+                       ``0 <= w <= 2 V`` (``V`` nominal); ``s`` within the path (an open path's end)
 =====================  ==========================================================================
 
 Direct multiple shooting over ``intervals`` intervals of ``horizon / intervals`` s, the input held
@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from controllers.base import Controller, require_positive
+from controllers.base import Controller, ControlOutput, require_positive
 from controllers.prediction_model import EXTRA, PathGeometry, PredictionModel, casadi_module
 from models import Vehicle
 from paths import Path
@@ -140,8 +140,8 @@ class ModelPredictive(Controller):
         nz = n + 1  # the state and the path parameter
         Z = ca.SX.sym("Z", nz, N + 1)
         U = ca.SX.sym("U", 2, N)  # (u, w)
-        P = ca.SX.sym("P", nz + 1)  # (x0, s0, v)
-        v = P[nz]
+        P = ca.SX.sym("P", nz + 2)  # (x0, s0, v, V): the measured speed and the output's at it
+        v, V = P[nz], P[nz + 1]
         z, inputs = ca.SX.sym("z", nz), ca.SX.sym("inputs", 2)
         rate = ca.Function("rate", [z, inputs, v], [ca.vertcat(self.model.xdot(z[:n], inputs[0], v), inputs[1])])
         h = dt / o["integration_steps"]
@@ -160,7 +160,7 @@ class ModelPredictive(Controller):
             offset = self.model.output(zk[:n], v) - point
             return ca.dot(normal, offset), ca.dot(tangent, offset), normal
 
-        E, V, limit = o["max_error"], self.output_speed, vehicle.input_limit
+        E, limit = o["max_error"], vehicle.input_limit
         C, lower, upper = vehicle.linear_bounds()
         cost, constraints, lbg, ubg = 0, [Z[:, 0] - P[:nz]], [0.0] * nz, [0.0] * nz
         for k in range(N):
@@ -202,7 +202,7 @@ class ModelPredictive(Controller):
         lbz = np.tile(np.r_[np.full(n, -inf), -inf], N + 1)
         ubz = np.tile(np.r_[np.full(n, inf), s_high], N + 1)
         lbu = np.tile([-limit, 0.0], N)
-        ubu = np.tile([limit, 2 * V], N)
+        ubu = np.tile([limit, 2 * self.output_speed], N)
         self._lbx, self._ubx = np.r_[lbz, lbu], np.r_[ubz, ubu]
         self._nz, self._sizes = nz, (nz * (N + 1), 2 * N)
 
@@ -224,7 +224,7 @@ class ModelPredictive(Controller):
     def _law(self, x: np.ndarray, t: float) -> tuple[float, bool, tuple[float, ...]]:
         raise NotImplementedError  # control() is overridden: a decision also reports its solve
 
-    def control(self, x: np.ndarray, t: float = 0.0):
+    def control(self, x: np.ndarray, t: float = 0.0) -> ControlOutput:
         """The input for state ``x`` (n,) at time ``t`` (s): a new plan when a solve is due."""
         y = self.vehicle.output(x)
         offered, point = getattr(self, "_offered", (None, None))
@@ -237,7 +237,9 @@ class ModelPredictive(Controller):
         if t >= self._next_solve - 1e-9:
             solve_time, failed = self._solve(np.asarray(x, dtype=float), t)
             self._next_solve = t + self.solve_period
-        return self.saturate(self._planned(t), singular, (), solve_time=solve_time, solve_failed=failed)
+        out = self.saturate(self._planned(t), singular, (), solve_time=solve_time, solve_failed=failed)
+        # The plan keeps the limit (to IPOPT's bound tolerance): saturated means the limit is active.
+        return out._replace(saturated=abs(out.u) >= self.limit * (1 - 1e-6))
 
     def _planned(self, t: float) -> float:
         """The plan's input for time ``t`` (its last beyond its end; 0 without a plan)."""
@@ -250,7 +252,8 @@ class ModelPredictive(Controller):
         """Solve from ``x`` at ``t``; keep the plan if it converged. Returns (wall time s, failed)."""
         s0 = float(self._hint.s)
         w0, lam_x, lam_g = self._initial_guess(x, s0, t)
-        parameters = np.r_[x, s0, self._speed]
+        factor = self._speed / self.nominal_speed
+        parameters = np.r_[x, s0, self._speed, self.output_speed * factor]
         start = time.perf_counter()
         solution = self._solver(
             x0=w0, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg, p=parameters, lam_x0=lam_x, lam_g0=lam_g

@@ -240,3 +240,18 @@ def test_without_casadi_the_name_says_which_extra(monkeypatch):
 
     with pytest.raises(MissingExtraError, match=r"tflsim\[mpc\]"):
         casadi_module()
+
+
+def test_bound_violations_hand_worked():
+    from tflsim.sim.metrics import bound_violations
+
+    trailer = get_vehicle("trailer", max_hitch=0.5)
+    hitches = [0.2, 0.6, -0.9, 0.5 + 1e-7]  # x3 - x4: within, 0.1 over, 0.4 under, within tolerance
+    states = np.array([[0.0, 0.0, h, 0.0] for h in hitches])
+    assert bound_violations(states, trailer.linear_bounds()) == {
+        "bound_violation_steps": 2,
+        "bound_violation_max": pytest.approx(0.4),
+    }
+    unicycle = get_vehicle("unicycle")
+    none = bound_violations(np.zeros((3, 3)), unicycle.linear_bounds())
+    assert none["bound_violation_steps"] == 0 and math.isnan(none["bound_violation_max"])

@@ -31,7 +31,7 @@ from models import VEHICLES, Vehicle, get_vehicle
 from paths import Path, get_path
 from tflsim.atomic import json_ready
 from tflsim.runs.simulation import InitialCondition, SimulationOptions, simulate, start_offset_limit
-from tflsim.sim.metrics import metrics
+from tflsim.sim.metrics import bound_violations, metrics
 from tflsim.sim.scenarios import get_scenario
 
 #: Each vehicle's benchmark paths: the thesis's path, then a closed track of the vehicle's size.
@@ -219,7 +219,7 @@ def run_case(case: Case) -> dict[str, object]:
             start_s_m=initial.s,
             status=result.status,
             reason=result.reason,
-            metrics=metrics(result),
+            metrics={**metrics(result), **bound_violations(result.states, vehicle.linear_bounds())},
             series=_series(result),
             rrd=None,
         )

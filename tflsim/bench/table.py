@@ -7,8 +7,20 @@ from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
-#: Metrics shown in the comparison table (all of them go to results.json / .csv).
-TABLE_METRICS = ("e_rms_m", "e_max_m", "t_converge_s", "invariance_error_m", "completion", "u_rms")
+#: Metrics shown in the comparison table (all of them go to results.json / .csv): accuracy,
+#: invariance, effort, then the constraint violations and the cost of a decision.
+TABLE_METRICS = (
+    "e_rms_m",
+    "e_max_m",
+    "t_converge_s",
+    "invariance_error_m",
+    "completion",
+    "u_rms",
+    "bound_violation_steps",
+    "decision_us",
+    "solve_ms_p99",
+    "solver_failures",
+)
 
 
 def comparison(rows: Iterable[dict[str, object]]) -> list[dict[str, object]]:
@@ -17,7 +29,10 @@ def comparison(rows: Iterable[dict[str, object]]) -> list[dict[str, object]]:
     e_rms_m, completion, u_rms: mean over the runs that finished ok; e_max_m: the largest;
     t_converge_s: the median over the runs started off the path (never converged or failed:
     inf); invariance_error_m: of the undisturbed seed-0 run (started on Gamma*; nan for
-    disturbed scenarios).
+    disturbed scenarios); bound_violation_steps, solver_failures: the sum over all runs (steps
+    beyond the vehicle's state bounds; failed optimisations); decision_us: the median wall time of
+    a control step (controller and physics), microseconds; solve_ms_p99: the largest of the runs'
+    99th-percentile solve times (controllers that solve optimisations; nan for others).
     """
     groups: dict[tuple, list[dict]] = {}
     for row in rows:
@@ -52,9 +67,26 @@ def comparison(rows: Iterable[dict[str, object]]) -> list[dict[str, object]]:
                 "invariance_error_m": on_path[0] if on_path else math.nan,
                 "completion": column("completion", np.mean),
                 "u_rms": column("u_rms", np.mean),
+                "bound_violation_steps": _total(members, "bound_violation_steps"),
+                "decision_us": 1e6 / column("steps_per_s", np.median) if ok else math.nan,
+                "solve_ms_p99": _largest(members, "solve_ms_p99"),
+                "solver_failures": _total(members, "solver_failures"),
             }
         )
     return table
+
+
+def _total(members: list[dict], name: str) -> float:
+    """The sum of integer metric ``name`` over the runs that have it (nan where none has)."""
+    values = [r["metrics"][name] for r in members if isinstance((r.get("metrics") or {}).get(name), int)]
+    return float(sum(values)) if values else math.nan
+
+
+def _largest(members: list[dict], name: str) -> float:
+    """The largest finite value of metric ``name`` over the runs (nan where none has one)."""
+    values = [(r.get("metrics") or {}).get(name) for r in members]
+    values = [v for v in values if isinstance(v, float) and math.isfinite(v)]
+    return max(values) if values else math.nan
 
 
 def _median_convergence(members: list[dict]) -> float:

@@ -188,3 +188,29 @@ def solve_metrics(solves: np.ndarray) -> dict[str, float]:
         "solve_ms_max": float(np.max(wall_ms)) if count else math.nan,
         "realtime_factor": p99 / (period * 1e3) if period > 0 else math.nan,
     }
+
+
+def bound_violations(
+    states: np.ndarray, bounds: tuple[np.ndarray, np.ndarray, np.ndarray], *, tolerance: float = 1e-6
+) -> dict[str, float]:
+    """How often and how far a run's states left the vehicle's bounds ``lower <= C x <= upper``
+    (:meth:`models.Vehicle.linear_bounds`: the car's steering angle, the 1-trailer's hitch angle).
+
+    Args:
+      states: (k, n). bounds: ``(C (m, n), lower (m,), upper (m,))``. tolerance: an excess (in the
+        bound's unit) that does not count (a solver keeps bounds to its tolerance).
+
+    Returns:
+      ``bound_violation_steps`` (rows beyond a bound by more than ``tolerance``) and
+      ``bound_violation_max`` (the largest excess, 0 where none; NaN without bounds).
+    """
+    C, lower, upper = bounds
+    if len(C) == 0:
+        return {"bound_violation_steps": 0, "bound_violation_max": math.nan}
+    values = np.asarray(states, dtype=float) @ C.T
+    excess = np.maximum(values - upper, lower - values).max(axis=1, initial=-math.inf)
+    excess = np.where(np.isfinite(excess), excess, 0.0)
+    return {
+        "bound_violation_steps": int(np.sum(excess > tolerance)),
+        "bound_violation_max": float(max(0.0, excess.max(initial=0.0))),
+    }
