@@ -14,12 +14,13 @@ the vehicle is behind its reference it cuts corners to catch up.
 from __future__ import annotations
 
 import argparse
+import sys
 
 import numpy as np
 from common import machine
 from matplotlib.figure import Figure
 
-from controllers import make_controller
+from controllers import CONTROLLERS, make_controller
 from models import get_vehicle
 from paths import get_path
 from tflsim.runs.simulation import SimulationOptions, simulate
@@ -33,6 +34,8 @@ RUNS = (
     ("stanley", STALL, "Stanley"),
     ("lqr", STALL, "LQR"),
     ("tracking", STALL, "trajectory tracking"),
+    ("mpc", STALL + ",measured=1", "MPC, speed measured"),
+    ("mpc", STALL, "MPC, nominal speed assumed"),
     ("tfl", "none", "TFL, no stall"),
     ("tracking", "none", "tracking, no stall"),
 )
@@ -46,6 +49,9 @@ def main() -> None:
     car, track = get_vehicle("car"), get_path("indy")
     results = []
     for name, scenario, label in RUNS:
+        if not CONTROLLERS[name].available():
+            print(f"{label}: not run, its extra is not installed", file=sys.stderr)
+            continue
         options = SimulationOptions(duration=args.duration, control_period=1e-3, scenario=scenario)
         results.append((label, scenario, simulate(car, track, make_controller(name, car, track), options=options)))
     print("## The stall scenario: regulation against tracking\n")
@@ -62,7 +68,9 @@ def main() -> None:
     if args.figure:
         figure = Figure(figsize=(13, 5), layout="constrained")
         error, top = figure.subplots(1, 2, width_ratios=[1.2, 1])
-        for label, _, r in results[:6]:
+        for label, scenario, r in results:
+            if scenario == "none":
+                continue
             error.plot(r.times, r.errors, lw=1.2, label=label)
             top.plot(*r.output_points.T, lw=1.2, label=label)
         error.axvspan(10, 15, color="0.9", label="speed at 20 %")
@@ -72,7 +80,7 @@ def main() -> None:
         error.legend(fontsize=8)
         polyline = track.polyline()
         top.plot(*polyline.T, color="0.75", lw=5, zorder=0)
-        tracking = results[5][2]
+        tracking = next(r for label, _, r in results if label == "trajectory tracking")
         worst = int(np.argmax(np.abs(tracking.errors)))
         centre = tracking.output_points[worst]
         top.set_xlim(centre[0] - 60, centre[0] + 60)

@@ -72,20 +72,24 @@ def test_the_path_interpolants_are_the_path():
 )
 def test_on_a_circle_the_error_stays_below_the_cost_bound(name, spec, u_star):
     """From Gamma* the plan that stays on it (input u*: the unicycle's v kappa, the car's steering
-    rate 0; w = V) costs J = r (u* / u_max)^2. The optimum costs no more (IPOPT: to its tolerance),
-    and each stage's error enters the cost as (dt / T) (e_c / E)^2 = (e_c / E)^2 / N, so every
-    predicted error is at most E sqrt(N (J + tol)). The ode backend integrates the same ODE as the
-    prediction, so the realised errors follow the plans; they stay below the bound too."""
+    rate 0; w = V) costs J = r (u* / u_max)^2 (up to RK4's error on a circle, ~1e-10). IPOPT returns
+    a local optimum; that it costs no more than J is checked, not assumed. Each stage's distance
+    d = |y - sigma(s)| enters the cost as (d / E)^2 / N (the terminal one with weight 1), so every
+    predicted distance is at most E sqrt(N cost) <= E sqrt(N (J + 1e-6)). The ode backend integrates
+    the same ODE as the prediction; that the closed loop's errors stay below the same bound is a
+    check (after t = 0 the vehicle is off Gamma*, where the bound is not derived)."""
     vehicle, path = get_vehicle(name), get_path(spec)
     mpc = make_controller("mpc", vehicle, path)
     o = mpc.options
+    assert o["terminal_weight"] >= 1
     J = o["input_weight"] * (u_star / vehicle.input_limit) ** 2
-    bound = o["max_error"] * math.sqrt(mpc.intervals * (J + o["tolerance"]))
+    bound = o["max_error"] * math.sqrt(mpc.intervals * (J + 1e-6))
     mpc.reset()
     mpc.control(vehicle.state_on_path(path.position(np.array(0.0)), math.pi / 2, 1 / path.radius), 0.0)
     plan = mpc.prediction
+    assert plan.cost <= J + 1e-6
     predicted = [path.project(vehicle.output(x)).distance for x in plan.states]
-    assert max(map(abs, predicted)) <= bound
+    assert max(map(abs, predicted)) <= o["max_error"] * math.sqrt(mpc.intervals * plan.cost) <= bound
     result = simulate(vehicle, path, mpc, options=SimulationOptions(backend="ode", duration=4.0, control_period=0.01))
     assert result.status == "ok"
     assert np.abs(result.errors).max() <= bound
@@ -103,6 +107,9 @@ def test_input_limit_and_steering_bound_hold_at_every_step():
     car = get_vehicle("car", max_steer=0.7)
     path = get_path("indy")
     mpc = make_controller("mpc", car, path)
+    planned = []  # what the plan asks for, before the controller's own clipping
+    clip = mpc.saturate
+    mpc.saturate = lambda raw, *args, **kwargs: planned.append(raw) or clip(raw, *args, **kwargs)
     result = simulate(
         car,
         path,
@@ -110,9 +117,8 @@ def test_input_limit_and_steering_bound_hold_at_every_step():
         initial=InitialCondition(s=1388.5, offset=1.0),
         options=SimulationOptions(backend="ode", duration=6.0, control_period=0.01),
     )
-    inputs = result.inputs[np.isfinite(result.inputs)]
-    assert np.abs(inputs).max() <= car.input_limit
-    assert np.abs(inputs).max() > 0.9 * car.input_limit
+    assert np.abs(planned).max() <= car.input_limit * (1 + 1e-6)  # IPOPT keeps bounds to its tolerance
+    assert np.abs(planned).max() > 0.9 * car.input_limit
     steering = np.abs(result.states[:, 3]).max()
     assert 0.69 < steering <= 0.7 + 1e-6  # IPOPT keeps bounds to its tolerance
     assert result.status == "ok" and not np.any(mpc_failures(result))

@@ -30,9 +30,10 @@ def comparison(rows: Iterable[dict[str, object]]) -> list[dict[str, object]]:
     t_converge_s: the median over the runs started off the path (never converged or failed:
     inf); invariance_error_m: of the undisturbed seed-0 run (started on Gamma*; nan for
     disturbed scenarios); bound_violation_steps, solver_failures: the sum over all runs (steps
-    beyond the vehicle's state bounds; failed optimisations); decision_us: the median wall time of
-    a control step (controller and physics), microseconds; solve_ms_p99: the largest of the runs'
-    99th-percentile solve times (controllers that solve optimisations; nan for others).
+    beyond the vehicle's state bounds; failed optimisations, nan for a controller that solves
+    none); decision_us: the median wall time of a control step (controller and physics),
+    microseconds; solve_ms_p99: the largest of the runs' 99th-percentile solve times (controllers
+    that solve optimisations; nan for others).
     """
     groups: dict[tuple, list[dict]] = {}
     for row in rows:
@@ -52,6 +53,7 @@ def comparison(rows: Iterable[dict[str, object]]) -> list[dict[str, object]]:
             return float(reduce(values)) if values else math.nan
 
         failures = [r for r in members if r["status"] != "ok"]
+        solvers = [r for r in members if (r.get("metrics") or {}).get("solves")]
         table.append(
             {
                 "vehicle": vehicle,
@@ -70,7 +72,7 @@ def comparison(rows: Iterable[dict[str, object]]) -> list[dict[str, object]]:
                 "bound_violation_steps": _total(members, "bound_violation_steps"),
                 "decision_us": 1e6 / column("steps_per_s", np.median) if ok else math.nan,
                 "solve_ms_p99": _largest(members, "solve_ms_p99"),
-                "solver_failures": _total(members, "solver_failures"),
+                "solver_failures": _total(solvers, "solver_failures"),
             }
         )
     return table
