@@ -114,6 +114,13 @@ class Controller:
             self._hint = projection
         self._offered = (projection, output)
 
+    def past_end(self, projection) -> bool:
+        """Whether a :class:`paths.projection.Projection` of the output point lies past an open path's
+        far end, where a path-following law has nothing left to follow (flagged singular). A point
+        before the start is not: a measurement there (noise at a start on the path's first point)
+        is still followed from the start, and the simulator's own rules judge the true state."""
+        return bool(projection.at_end) and projection.s >= self.path.length / 2
+
     def observe_speed(self, factor: float) -> None:
         """The vehicle's speed is now ``factor`` x nominal (a measured speed, e.g. in a stall).
 

@@ -257,7 +257,7 @@ class ModelPredictive(Controller):
             self._hint = offered
         else:
             self._hint = self.path.project(y, hint=self._hint)
-        singular = bool(self._hint.at_end)
+        singular = self.past_end(self._hint)
         solve_time, failed = math.nan, False
         if t >= self._next_solve - 1e-9:
             solve_time, failed = self._solve(np.asarray(x, dtype=float), t)

@@ -261,3 +261,29 @@ def test_bound_violations_hand_worked():
     unicycle = get_vehicle("unicycle")
     none = bound_violations(np.zeros((3, 3)), unicycle.linear_bounds())
     assert none["bound_violation_steps"] == 0 and math.isnan(none["bound_violation_max"])
+
+
+def test_tflsim_run_with_mpc_prints_and_records_its_solves(capsys, tmp_path):
+    from tflsim.cli import main
+
+    out = tmp_path / "mpc.rrd"
+    argv = ["run", "unicycle", "circle:radius=1", "--controller", "mpc", "--duration", "0.5", "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "solves                 10" in printed and "solve_ms_p99" in printed
+    assert main(["play", str(out), "--summary"]) == 0
+    assert "solver_failures        0" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", ["lqr", "stanley", "mpc"])
+def test_noise_at_an_open_path_s_start_is_no_singularity(name):
+    """Measurement noise at the first point of an open path puts the measured output behind the
+    start half the time; that is no singular law (the run used to end at t = 0)."""
+    car, path = get_vehicle("car"), get_path("indy-graph")
+    result = simulate(
+        car,
+        path,
+        make_controller(name, car, path),
+        options=SimulationOptions(duration=0.5, scenario="noise", seed=0, control_period=2e-3),
+    )
+    assert result.status == "ok", result.reason
