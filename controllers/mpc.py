@@ -334,7 +334,6 @@ class ModelPredictive(Controller):
     def _cold_guess(self, x: np.ndarray, s0: float) -> np.ndarray:
         """States on Gamma* along the path ahead at the output's speed, the input zero."""
         nz, N, vehicle = self._nz, self.intervals, self.vehicle
-        headings = [i for i, s in enumerate(vehicle.spec.states) if s.unit == "rad" and "heading" in s.description]
         Z = np.zeros((N + 1, nz))
         for k in range(N + 1):
             s = min(s0 + self.output_speed * k * self.interval, self.geometry.s_max)
@@ -343,7 +342,7 @@ class ModelPredictive(Controller):
             state = vehicle.state_on_path(
                 np.asarray(frame["point"]).reshape(-1), math.atan2(tangent[1], tangent[0]), float(frame["kappa"])
             )
-            for i in headings:  # on the current state's turn of the unwrapped heading
+            for i in vehicle.spec.heading_states:  # on the current state's turn of the unwrapped heading
                 state[i] += 2 * math.pi * round((x[i] - state[i]) / (2 * math.pi))
             Z[k, : nz - 1], Z[k, nz - 1] = state, s
         Z[0, : nz - 1] = x

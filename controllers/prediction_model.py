@@ -126,10 +126,9 @@ class PredictionModel:
     def of(cls, vehicle: Vehicle) -> PredictionModel:
         """The prediction model of ``vehicle`` (its parameters fixed, but for the speed)."""
         ca = casadi_module()
-        speeds = {s.target for s in vehicle.spec.servos if s.target}
-        if len(speeds) != 1:
-            raise ValueError(f"{vehicle.name}: expected one speed parameter among servo targets, found {speeds}")
-        speed_name = speeds.pop()
+        speed_name = vehicle.spec.speed_parameter
+        if speed_name is None:
+            raise ValueError(f"{vehicle.name}: model predictive control needs one speed parameter (a servo target)")
         sym = vehicle.symbolic()
         x, u, v = ca.SX.sym("x", vehicle.n), ca.SX.sym("u"), ca.SX.sym("v")
         symbols: dict[Any, Any] = {s: x[i] for i, s in enumerate(sym.x)}

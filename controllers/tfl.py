@@ -73,8 +73,8 @@ class TFLController(Controller):
         self.approximate = self._numeric.approximate
         self.is_tfl = not self.approximate
         self._params = list(vehicle.params.values())
-        speeds = {s.target for s in vehicle.spec.servos if s.target}
-        self._speed_index = list(vehicle.params).index(speeds.pop()) if len(speeds) == 1 else None
+        speed = vehicle.spec.speed_parameter
+        self._speed_index = None if speed is None else list(vehicle.params).index(speed)
         self._lower, self._upper = vehicle.state_bounds()
         self._jet_length = self._numeric.jet_length
         super().__init__(vehicle, path)

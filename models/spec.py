@@ -166,6 +166,19 @@ class VehicleSpec:
     def state_names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.states)
 
+    @property
+    def speed_parameter(self) -> str | None:
+        """The parameter the drive servos hold, the constant speed (``"v"``); ``None`` unless exactly
+        one parameter is a servo target."""
+        targets = {s.target for s in self.servos if s.target}
+        return next(iter(targets)) if len(targets) == 1 else None
+
+    @property
+    def heading_states(self) -> tuple[int, ...]:
+        """Indices of the heading states (rad): what a turn of the whole vehicle adds to, and what is
+        unwrapped (a multiple of 2 pi apart is the same pose)."""
+        return tuple(i for i, s in enumerate(self.states) if s.unit == "rad" and "heading" in s.description)
+
     def describe(self) -> dict[str, object]:
         """The vehicle in plain values (``tflsim list --json``): name, title, source, its states and
         input with units, and each parameter's default, unit, valid range and description."""

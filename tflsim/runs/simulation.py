@@ -84,9 +84,7 @@ def place_beside(vehicle: Vehicle, frame: Mapping[str, Any], *, offset: float, h
     x[:2] += offset * np.asarray(frame["N"])  # shift the whole vehicle sideways
     if heading_offset:
         y = vehicle.output(x)
-        for i, state in enumerate(vehicle.spec.states):
-            if state.unit == "rad" and "heading" in state.description:
-                x[i] += heading_offset
+        x[list(vehicle.spec.heading_states)] += heading_offset
         # Turn the vehicle about its output point (a trailer's axle would otherwise swing by L dtheta).
         x[:2] += y - vehicle.output(x)
     return x

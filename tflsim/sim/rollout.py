@@ -31,10 +31,11 @@ from tflsim.sim.scenarios import Disturbances, ScenarioError
 
 def speed_parameter(vehicle: Vehicle) -> str:
     """Name of the parameter the drive servos hold (the speed), e.g. ``"v"``."""
-    targets = {s.target for s in vehicle.spec.servos if s.target}
-    if len(targets) != 1:
+    name = vehicle.spec.speed_parameter
+    if name is None:
+        targets = {s.target for s in vehicle.spec.servos if s.target}
         raise ValueError(f"{vehicle.name}: expected one speed parameter among servo targets, found {targets}")
-    return targets.pop()
+    return name
 
 
 class Plant:
