@@ -103,7 +103,7 @@ def _compared_episodes(env_id, steps, scale, **options):
         trace = [np.r_[obs, info["time"], info["progress"], info["s"], info["true_state"], info["output"]]]
         for _ in range(steps):
             obs, reward, terminated, truncated, info = env.step(env.action_space.sample() * scale)
-            projection = info["projection"]
+            projection = env.unwrapped.projection
             trace.append(
                 np.r_[obs, reward, terminated, truncated, info["time"], info["progress"], info["s"],
                       info["true_state"], info["output"], projection.u, projection.segment, projection.point]
@@ -405,3 +405,26 @@ def test_bad_task_options_are_refused_by_both_envs_naming_the_option(options, me
         PathFollowingEnv("unicycle", **options)
     with pytest.raises((TypeError, ValueError), match=message):
         PathFollowingVectorEnv(2, "unicycle", **options)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize("env_id", IDS)
+def test_infos_hold_small_values_only(env_id, compiled):
+    """A vector env copies (DummyVecEnv) or pickles (SubprocVecEnv) every info every step: numbers,
+    short strings and arrays of a state's size, a few hundred bytes; the path and its projection
+    are the env's (the info carried the path once, 205 KB pickled)."""
+    import pickle
+
+    env = gym.make(env_id, compiled=compiled)
+    _, info = env.reset(seed=1)
+    infos = [info]
+    for _ in range(3):
+        infos.append(env.step(env.action_space.sample() * 0.1)[4])
+    for info in infos:
+        for key, value in info.items():
+            assert isinstance(value, (int, float, bool, str, np.ndarray)), (key, type(value))
+            if isinstance(value, np.ndarray):
+                assert value.size <= 16, key
+        assert len(pickle.dumps(info)) < 1024
+    assert env.unwrapped.projection.distance == pytest.approx(info["cross_track_error"])
+    env.close()

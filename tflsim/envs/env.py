@@ -22,6 +22,7 @@ import numpy as np
 from controllers.tfl import TFLController
 from paths import Path
 from paths.compiled import path_data
+from paths.projection import Projection
 from tflsim.envs.render import TopView, record_episode
 from tflsim.envs.task import TaskOptions, resolve_task
 from tflsim.kernels import closed_loop as loop
@@ -76,6 +77,27 @@ class PathFollowingEnv(gym.Env):
     and in heading by ``U(-heading_range, heading_range)`` rad; at arc length ``U(0, L)`` on a
     closed path (``random_start=True``), else 0. ``reset(options={"s": .., "offset": ..,
     "heading_offset": .., "state": (..)})`` sets them exactly. The same seed gives the same episode.
+
+    ## Info
+
+    Small values only (a vector env copies or pickles every info, every step):
+
+    =========================  ===================================================  ======
+    key                        value                                                unit
+    =========================  ===================================================  ======
+    ``state``                  the state as measured (n,)                           per state
+    ``true_state``             the true state (n,)                                  per state
+    ``time``                   simulated time                                       s
+    ``s``                      arc length of the output point's closest point       m
+    ``progress``               arc length travelled (unwrapped over laps)           m
+    ``cross_track_error``      signed cross-track error of the true output point    m
+    ``measured_speed_factor``  the speed as measured over nominal (a stall)
+    ``output``                 the true output point (2,)                           m
+    ``reason``                 why the episode ended ("" while it runs)
+    =========================  ===================================================  ======
+
+    The output point's projection onto the path (a :class:`paths.projection.Projection`, which
+    refers to the path) is the env's :attr:`projection`.
 
     ## Episode end
 
@@ -305,7 +327,6 @@ class PathFollowingEnv(gym.Env):
             "progress": report[PROGRESS],
             "cross_track_error": report[DIST],
             "measured_speed_factor": 1.0,
-            "projection": projection_of(report, self.path),
             "output": row[output],
             "reason": reason,
         }
@@ -378,11 +399,20 @@ class PathFollowingEnv(gym.Env):
             "progress": self.rollout.progress,
             "cross_track_error": self.rollout.projection.distance,
             "measured_speed_factor": self.rollout.disturbances.measured_speed_factor(self.rollout.t),
-            # The true output point's projection, when the measured state is the true one.
-            "projection": self.rollout.projection if self._measured is self.rollout.x else None,
             "output": self.rollout.y,
             "reason": reason,
         }
+
+    @property
+    def projection(self) -> Projection | None:
+        """The projection of the output point onto the path after the last ``reset`` or ``step``
+        (a :class:`paths.projection.Projection`, which refers to the path), where the measured state
+        is the true one (``None`` under measurement noise): what a controller acting on ``info``
+        may reuse instead of projecting again. Not in ``info``: an info holds small values only
+        (vector envs copy or pickle every info, every step)."""
+        if self._batch is not None:
+            return projection_of(self._batch.report[0].tolist(), self.path)
+        return self.rollout.projection if self._measured is self.rollout.x else None
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:

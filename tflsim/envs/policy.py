@@ -32,17 +32,21 @@ class ControllerPolicy:
       last: the last :class:`~controllers.ControlOutput` (saturation, singular flags, xi).
     """
 
-    def __init__(self, controller: Controller) -> None:
+    def __init__(self, controller: Controller, *, env: gym.Env | None = None) -> None:
+        """Args:
+        controller: what acts. env: the env it acts in, whose output-point projection it reuses
+          (:attr:`tflsim.envs.env.PathFollowingEnv.projection`); ``None``: the controller projects."""
         self.controller = controller
         self.last = None
         self._episode_time = None
+        self._env = None if env is None else env.unwrapped
 
     @classmethod
     def for_env(cls, env: gym.Env, name: str, **options: Any) -> ControllerPolicy:
         """The controller ``name`` (with ``options``) for ``env``'s vehicle and path."""
         base = env.unwrapped
         options = {**controller_defaults(name, base.vehicle, base.path), **options}
-        return cls(make_controller(name, base.vehicle, base.path, **options))
+        return cls(make_controller(name, base.vehicle, base.path, **options), env=env)
 
     def __call__(self, observation: np.ndarray, info: dict[str, Any]) -> np.ndarray:
         """The action (1,) float64 for the state ``info["state"]`` at ``info["time"]``."""
@@ -50,7 +54,8 @@ class ControllerPolicy:
             self.controller.reset()  # a new episode: forget projection hints and references
         self._episode_time = info["time"]
         self.controller.observe_speed(info.get("measured_speed_factor", 1.0))
-        if info.get("projection") is not None:
-            self.controller.offer_projection(info["projection"], info.get("output"))
+        projection = getattr(self._env, "projection", None)
+        if projection is not None:
+            self.controller.offer_projection(projection, info.get("output"))
         self.last = self.controller.control(np.asarray(info["state"], dtype=float), info["time"])
         return np.array([self.last.u])
