@@ -246,11 +246,9 @@ class ModelPredictive(Controller):
         """Predict with the measured speed: ``v`` is a parameter of each solve."""
         self._speed = self.nominal_speed * factor
 
-    def _law(self, x: np.ndarray, t: float) -> tuple[float, bool, tuple[float, ...]]:
-        raise NotImplementedError  # control() is overridden: a decision also reports its solve
-
     def control(self, x: np.ndarray, t: float = 0.0) -> ControlOutput:
-        """The input for state ``x`` (n,) at time ``t`` (s): a new plan when a solve is due."""
+        """The input for state ``x`` (n,) at time ``t`` (s): a new plan when a solve is due (this
+        replaces the base's ``_law``: a decision also reports its solve)."""
         y = self.vehicle.output(x)
         offered, point = getattr(self, "_offered", (None, None))
         if offered is not None and point is not None and np.array_equal(point, y):
