@@ -25,7 +25,10 @@ class ControlOutput(NamedTuple):
       u_raw: what the law asked for before saturation (may be +-inf when singular).
       saturated: ``u`` was clipped to the limit.
       singular: the law was undefined here (input coefficient ~ 0, outside the path's
-        tube, past an open path's end, or the state outside its valid set).
+        tube, or the state outside its valid set; TFL's law also beyond an open path's end).
+        The geometric baselines and MPC follow a measured point beyond an end from that end: the
+        simulator ends a run at an end by its own rules, on the true state (a noisy measurement
+        passes an end a step early or late).
       xi: transverse coordinates ``(alpha, L_f alpha, ...)`` where the law has them, else ().
       solve_time: wall time (s) of the optimisation solved for this decision (a model predictive
         controller at a solve); NaN where none was.
@@ -113,13 +116,6 @@ class Controller:
         if hasattr(self, "_hint"):
             self._hint = projection
         self._offered = (projection, output)
-
-    def past_end(self, projection) -> bool:
-        """Whether a :class:`paths.projection.Projection` of the output point lies past an open path's
-        far end, where a path-following law has nothing left to follow (flagged singular). A point
-        before the start is not: a measurement there (noise at a start on the path's first point)
-        is still followed from the start, and the simulator's own rules judge the true state."""
-        return bool(projection.at_end) and projection.s >= self.path.length / 2
 
     def observe_speed(self, factor: float) -> None:
         """The vehicle's speed is now ``factor`` x nominal (a measured speed, e.g. in a stall).

@@ -72,4 +72,4 @@ class LQR(Controller):
         psi_e = wrap_angle(heading - math.atan2(f["T"][1], f["T"][0]))
         e = self._hint.distance
         yaw_rate = speed * float(f["kappa"]) - self.gain[0] * e - self.gain[1] * psi_e
-        return self.actuation.input_for(x, yaw_rate), self.past_end(self._hint), (e, psi_e)
+        return self.actuation.input_for(x, yaw_rate), False, (e, psi_e)

@@ -255,12 +255,11 @@ class ModelPredictive(Controller):
             self._hint = offered
         else:
             self._hint = self.path.project(y, hint=self._hint)
-        singular = self.past_end(self._hint)
         solve_time, failed = math.nan, False
         if t >= self._next_solve - 1e-9:
             solve_time, failed = self._solve(np.asarray(x, dtype=float), t)
             self._next_solve = t + self.solve_period
-        out = self.saturate(self._planned(t), singular, (), solve_time=solve_time, solve_failed=failed)
+        out = self.saturate(self._planned(t), False, (), solve_time=solve_time, solve_failed=failed)
         # The plan keeps the limit (to IPOPT's bound tolerance): saturated means the limit is active.
         return out._replace(saturated=abs(out.u) >= self.limit * (1 - 1e-6))
 

@@ -54,4 +54,4 @@ class Stanley(Controller):
         # The front axle to the left (distance > 0) must steer right.
         steer = heading_error + math.atan2(-self.gain * self._hint.distance, abs(v) + self.softening)
         steer = min(max(steer, -self.max_steer), self.max_steer)
-        return self.servo_rate * (steer - x[3]), self.past_end(self._hint), ()
+        return self.servo_rate * (steer - x[3]), False, ()

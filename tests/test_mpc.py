@@ -287,3 +287,23 @@ def test_noise_at_an_open_path_s_start_is_no_singularity(name):
         options=SimulationOptions(duration=0.5, scenario="noise", seed=0, control_period=2e-3),
     )
     assert result.status == "ok", result.reason
+
+
+@pytest.mark.parametrize("name", ["lqr", "mpc"])
+def test_noise_at_an_open_path_s_far_end_lets_the_run_finish(name):
+    """The measured point passes the far end a step before the true one: the run still ends as
+    finished by the simulator's rule on the true state (it used to end "singular" just short)."""
+    vehicle, path = get_vehicle("unicycle"), get_path("line:length=20")
+    result = simulate(
+        vehicle,
+        path,
+        make_controller(name, vehicle, path),
+        options=SimulationOptions(backend="ode", scenario="noise:position=0.1", seed=3, control_period=0.01),
+    )
+    assert (result.status, result.reason) == ("ok", "reached the end of the path")
+
+
+def test_the_env_s_projection_before_reset_is_none():
+    env = gymnasium.make("tflsim/Unicycle-v0", compiled=False)
+    assert env.unwrapped.projection is None
+    env.close()

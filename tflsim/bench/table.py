@@ -31,9 +31,9 @@ def comparison(rows: Iterable[dict[str, object]]) -> list[dict[str, object]]:
     inf); invariance_error_m: of the undisturbed seed-0 run (started on Gamma*; nan for
     disturbed scenarios); bound_violation_steps, solver_failures: the sum over all runs (steps
     beyond the vehicle's state bounds; failed optimisations, nan for a controller that solves
-    none); decision_us: the median wall time of a control step (controller and physics),
-    microseconds; solve_ms_p99: the largest of the runs' 99th-percentile solve times (controllers
-    that solve optimisations; nan for others).
+    none); decision_us: the wall time of a control step (controller and physics), microseconds:
+    one over the median of the runs' control steps per second; solve_ms_p99: the largest of the
+    runs' 99th-percentile solve times (controllers that solve optimisations; nan for others).
     """
     groups: dict[tuple, list[dict]] = {}
     for row in rows:

@@ -408,11 +408,12 @@ class PathFollowingEnv(gym.Env):
         """The projection of the output point onto the path after the last ``reset`` or ``step``
         (a :class:`paths.projection.Projection`, which refers to the path), where the measured state
         is the true one (``None`` under measurement noise): what a controller acting on ``info``
-        may reuse instead of projecting again. Not in ``info``: an info holds small values only
-        (vector envs copy or pickle every info, every step)."""
+        may reuse instead of projecting again; ``None`` before the first reset. Not in ``info``: an
+        info holds small values only (vector envs copy or pickle every info, every step)."""
         if self._batch is not None:
-            return projection_of(self._batch.report[0].tolist(), self.path)
-        return self.rollout.projection if self._measured is self.rollout.x else None
+            return projection_of(self._batch.report[0].tolist(), self.path)  # made at the first reset
+        measured = getattr(self, "_measured", None)  # None before the first reset
+        return self.rollout.projection if measured is not None and measured is self.rollout.x else None
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:

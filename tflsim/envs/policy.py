@@ -54,7 +54,7 @@ class ControllerPolicy:
             self.controller.reset()  # a new episode: forget projection hints and references
         self._episode_time = info["time"]
         self.controller.observe_speed(info.get("measured_speed_factor", 1.0))
-        projection = getattr(self._env, "projection", None)
+        projection = None if self._env is None else self._env.projection
         if projection is not None:
             self.controller.offer_projection(projection, info.get("output"))
         self.last = self.controller.control(np.asarray(info["state"], dtype=float), info["time"])

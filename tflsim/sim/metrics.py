@@ -202,14 +202,15 @@ def bound_violations(
 
     Returns:
       ``bound_violation_steps`` (rows beyond a bound by more than ``tolerance``) and
-      ``bound_violation_max`` (the largest excess, 0 where none; NaN without bounds).
+      ``bound_violation_max`` (the largest excess, 0 where none, inf for a state that is not finite;
+      NaN without bounds).
     """
     C, lower, upper = bounds
     if len(C) == 0:
         return {"bound_violation_steps": 0, "bound_violation_max": math.nan}
     values = np.asarray(states, dtype=float) @ C.T
     excess = np.maximum(values - upper, lower - values).max(axis=1, initial=-math.inf)
-    excess = np.where(np.isfinite(excess), excess, 0.0)
+    excess = np.where(np.isnan(excess), math.inf, excess)  # a state that is not finite is out of bounds
     return {
         "bound_violation_steps": int(np.sum(excess > tolerance)),
         "bound_violation_max": float(max(0.0, excess.max(initial=0.0))),
