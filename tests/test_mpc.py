@@ -307,3 +307,12 @@ def test_the_env_s_projection_before_reset_is_none():
     env = gymnasium.make("tflsim/Unicycle-v0", compiled=False)
     assert env.unwrapped.projection is None
     env.close()
+
+
+def test_bench_says_when_it_leaves_mpc_out(monkeypatch, capsys, tmp_path):
+    from tflsim.cli import main
+
+    monkeypatch.setattr(ModelPredictive, "needs", ("mpc", "a_module_that_is_not_installed"))
+    argv = ["bench", "--vehicles", "unicycle", "--paths", "circle:radius=1", "--scenarios", "none"]
+    assert main([*argv, "--seeds", "0", "--duration", "0.1", "--out", str(tmp_path / "out")]) == 0
+    assert "mpc left out: pip install 'tflsim[mpc]'" in capsys.readouterr().err

@@ -94,6 +94,12 @@ def bench_command(args: argparse.Namespace) -> int:
     )
     if not cases:
         raise UsageError("the matrix is empty: check --vehicles, --paths and --controllers")
+    if not args.controllers:
+        from controllers import CONTROLLERS
+
+        for name, cls in CONTROLLERS.items():
+            if not cls.available():  # say so: a matrix without it is not comparable with one with it
+                print(f"tflsim bench: {name} left out: pip install 'tflsim[{cls.needs[0]}]'", file=sys.stderr)
     check_names(cases)
     folder = ResultsFolder.open(args.out, resume=args.resume, overwrite=args.overwrite)
     out = folder.path
