@@ -3,6 +3,7 @@
 import re
 import subprocess
 import sys
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -22,10 +23,13 @@ IDS = ["tflsim/Unicycle-v0", "tflsim/Car-v0", "tflsim/Hovercraft-v0", "tflsim/Tr
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_env_checker_passes(env_id, offscreen_gl):
+def test_env_checker_passes_with_no_warning(env_id, offscreen_gl):
     env = gym.make(env_id, render_mode="rgb_array")
-    with pytest.warns(UserWarning):  # gymnasium's advice on unbounded observations and unnormalised actions
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a warning of the checker fails the test
         check_env(env.unwrapped, skip_render_check=False)
+    assert env.action_space == gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    assert env.observation_space.dtype == np.float32 and env.spec.max_episode_steps == 3000
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8 and frame.std() > 1  # not a blank image
@@ -66,7 +70,15 @@ def test_reset_draws_documented_starts():
 
 @pytest.mark.parametrize("compiled", [False, True])
 def test_tfl_through_the_env_equals_tflsim_run(compiled):
-    env = gym.make("tflsim/Car-v0", path="circle:radius=150", control_period=1e-3, time_limit=4.0, compiled=compiled)
+    env = gym.make(
+        "tflsim/Car-v0",
+        path="circle:radius=150",
+        control_period=1e-3,
+        time_limit=4.0,
+        compiled=compiled,
+        normalize_action=False,  # the input itself: applied exactly as the controller gives it
+        max_episode_steps=-1,  # the env's own time limit: 4,000 steps here
+    )
     policy = ControllerPolicy.for_env(env, "tfl")
     obs, info = env.reset(seed=3, options={"offset": 1.0, "heading_offset": 0.05, "s": 20.0})
     while True:
@@ -97,7 +109,7 @@ def _compared_episodes(env_id, steps, scale, **options):
     """The same seeded episode stepped compiled and in Python: (compiled, python) traces and envs."""
     traces, envs = [], []
     for compiled in (True, False):
-        env = gym.make(env_id, compiled=compiled, control_period=1e-3, **options)
+        env = gym.make(env_id, compiled=compiled, control_period=1e-3, max_episode_steps=-1, **options)
         obs, info = env.reset(seed=5)
         env.action_space.seed(5)
         trace = [np.r_[obs, info["time"], info["progress"], info["s"], info["true_state"], info["output"]]]
@@ -123,7 +135,7 @@ def _compared_episodes(env_id, steps, scale, **options):
         ("tflsim/Car-v0", {"path": "circle:radius=100", "physics": PhysicsOptions(actuation="joint")}, 300, 0.2, ""),
         ("tflsim/Hovercraft-v0", {"include_state": True}, 300, 0.2, ""),
         ("tflsim/Trailer-v0", {}, 300, 0.2, ""),
-        ("tflsim/Car-v0", {"path": "circle:radius=30"}, 10_000, 1.0, "left the path's tube"),
+        ("tflsim/Car-v0", {"path": "circle:radius=30", "action_limit": 5.0}, 10_000, 1.0, "left the path's tube"),
         ("tflsim/Unicycle-v0", {"path": "line:length=3"}, 10_000, 0.0, "reached the end of the path"),
         ("tflsim/Car-v0", {"path": "circle:radius=100", "time_limit": 0.2}, 10_000, 0.1, "time limit"),
     ],
@@ -171,7 +183,7 @@ def test_leaving_the_tube_terminates_and_an_open_path_end_truncates():
     assert truncated and not terminated and info["reason"] == "reached the end of the path"
 
 
-def test_reward_is_progress_minus_weighted_error_and_effort():
+def test_reward_is_one_less_the_weighted_error_over_the_tube_and_the_effort():
     env = gym.make(
         "tflsim/Unicycle-v0",
         path="line:length=100",
@@ -181,11 +193,19 @@ def test_reward_is_progress_minus_weighted_error_and_effort():
         effort_weight=0.5,
     )
     env.reset(seed=0, options={"offset": 0.5, "heading_offset": 0.0})
-    _, reward, _, _, info = env.step(np.array([0.2]))
-    # v = 1 m/s along the line for 0.1 s, a slight turn: progress ~0.1 m, e ~0.5 m.
-    expected = info["progress"] - (2.0 * info["cross_track_error"] ** 2 + 0.5 * 0.2**2) * 0.1
-    assert reward == pytest.approx(expected, rel=1e-12)
-    assert 0.09 < info["progress"] < 0.1001
+    _, reward, _, _, info = env.step(np.array([0.2]))  # a normalised action: 0.2 x the limit, 2 rad/s
+    tube = env.unwrapped.path.tube_radius
+    # A hand-worked step: |e| ~0.5 m of the tube, effort 0.5 x 0.2^2 = 0.02.
+    assert reward == pytest.approx(1.0 - 2.0 * abs(info["cross_track_error"]) / tube - 0.5 * 0.2**2, rel=1e-12)
+    assert 0.45 < abs(info["cross_track_error"]) < 0.55 and env.unwrapped.task.action_limit == 2.0
+
+
+def test_a_step_beyond_the_tube_counts_as_at_the_tube():
+    from tflsim.sim.rules import step_reward
+
+    assert step_reward(1.0, 0.0, 3.0, 0.0, 2.0, 1.0) == 0.0
+    assert step_reward(1.0, 0.0, float("nan"), 0.0, 2.0, 1.0) == 0.0
+    assert step_reward(0.5, 0.0, -1.0, 0.0, 2.0, 1.0) == pytest.approx(0.75)
 
 
 def test_rerun_render_mode_records_each_episode(tmp_path):
@@ -211,7 +231,7 @@ def test_module_id_form_works_without_importing_tflsim():
         "print(env.reset(seed=0)[0].shape)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "(9,)"
+    assert out.strip() == "(8,)"  # e, heading error, speed, 4 curvatures, xi_2 (xi_1 is e)
 
 
 def test_standard_vector_wrappers_run_the_env():
@@ -226,7 +246,14 @@ def test_standard_vector_wrappers_run_the_env():
 
 def test_tfl_through_the_env_equals_tflsim_run_under_a_measured_stall():
     stall = "stall:start=0.5,duration=1,speed=0.3,measured=1"
-    env = gym.make("tflsim/Car-v0", path="circle:radius=150", control_period=1e-3, time_limit=2.0, scenario=stall)
+    env = gym.make(
+        "tflsim/Car-v0",
+        path="circle:radius=150",
+        control_period=1e-3,
+        time_limit=2.0,
+        scenario=stall,
+        normalize_action=False,
+    )
     policy = ControllerPolicy.for_env(env, "tfl")
     obs, info = env.reset(seed=0, options={"offset": 0.5, "heading_offset": 0.0, "s": 0.0})
     speeds = []
@@ -374,7 +401,7 @@ def test_both_envs_take_the_same_task_options_and_resolve_them_alike():
     batched = PathFollowingVectorEnv(2, "car", **given)
     assert single.task.options == batched.task.options == TaskOptions(**given)
     assert single.task.time_limit == batched.task.time_limit == 12.0
-    assert single.task.weights == batched.task.weights == (1.0, 3.0, 0.01)
+    assert single.task.reward_parameters == batched.task.reward_parameters == (3.0, 0.0, 3.0)
     np.testing.assert_array_equal(single.task.lookahead, batched.task.lookahead)
     assert single.observation_space.shape == batched.single_observation_space.shape
     # The defaults resolve from the vehicle: 1.5 laps' time at the nominal speed.

@@ -27,7 +27,7 @@ def test_make_vec_gives_the_batched_env():
     envs = make(4, path="circle:radius=100")
     assert isinstance(envs, PathFollowingVectorEnv)
     obs, _ = envs.reset(seed=0)
-    assert obs.shape == (4, 10) and envs.single_observation_space.contains(obs[0])
+    assert obs.shape == (4, 9) and envs.single_observation_space.contains(obs[0])
     assert envs.action_space.shape == (4, 1)
 
 
@@ -281,15 +281,19 @@ def test_a_steps_outcome_is_the_shared_arrays_read_as_gymnasium_wants():
     rng = np.random.default_rng(0)
     reward, obs = rng.normal(size=len(code)), rng.normal(size=(len(code), 9))
     ends = (loop.RUNNING, loop.FINISHED, TIME_LIMIT)
-    observations, rewards, terminated, truncated = _outcome(code, reward, obs, 5, ends)
-    assert np.array_equal(observations, obs[:, :5]) and np.array_equal(rewards, reward)
+    columns, factors = np.array([0, 1, 2, 4, 6]), np.array([1.0, 0.5, 2.0, 1.0, 0.25])
+    observations, rewards, terminated, truncated = _outcome(code, reward, obs, columns, factors, ends)
+    assert observations.dtype == np.float32 and np.array_equal(rewards, reward)
+    assert np.array_equal(observations, (obs[:, columns] * factors).astype(np.float32))
     assert rewards is not reward and observations.flags.c_contiguous  # copies: the next step changes the shared
     assert np.array_equal(truncated, (code == loop.FINISHED) | (code == TIME_LIMIT))
     assert np.array_equal(terminated, (code != loop.RUNNING) & ~truncated)
     u = np.zeros(len(code))
     actions = np.arange(len(code), dtype=float)[:, None]  # (N, 1), checked by the step before
-    assert _take_actions(actions, u, code, loop.RUNNING) == np.count_nonzero(code != loop.RUNNING)
+    assert _take_actions(actions, u, code, loop.RUNNING, 1.0, np.inf) == np.count_nonzero(code != loop.RUNNING)
     assert np.array_equal(u, actions[:, 0])
+    _take_actions(actions / 10 - 1, u, code, loop.RUNNING, 3.0, 3.0)  # normalised: x 3, clipped to +-3
+    assert np.array_equal(u, np.clip((actions[:, 0] / 10 - 1) * 3.0, -3.0, 3.0))
 
 
 # Actions the batched action space (N, 1) does not contain, for N = 2: refused as gymnasium's

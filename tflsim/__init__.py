@@ -31,6 +31,7 @@ def _register_envs() -> None:
     import gymnasium
 
     from models.registry import VEHICLES
+    from tflsim.envs.defaults import EPISODE_STEPS, FALLBACK_EPISODE_STEPS
 
     for name in VEHICLES:
         env_id = f"tflsim/{name.capitalize()}-v0"
@@ -39,6 +40,7 @@ def _register_envs() -> None:
                 id=env_id,
                 entry_point="tflsim.envs.env:PathFollowingEnv",
                 vector_entry_point="tflsim.envs.vector:PathFollowingVectorEnv",
+                max_episode_steps=EPISODE_STEPS.get(name, FALLBACK_EPISODE_STEPS),
                 kwargs={"vehicle": name},
             )
 

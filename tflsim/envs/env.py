@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from controllers.tfl import TFLController
+from controllers.observation import OBSERVATION_BOUND, Observer
 from paths import Path
 from paths.compiled import path_data
 from paths.projection import Projection
@@ -27,7 +27,7 @@ from tflsim.envs.render import TopView, record_episode
 from tflsim.envs.task import TaskOptions, resolve_task
 from tflsim.kernels import closed_loop as loop
 from tflsim.kernels.drivers import Plant, joint_plant, own_model_plant
-from tflsim.kernels.env_batch import EnvBatch, EnvTask, Feet, checked_action, projection_of
+from tflsim.kernels.env_batch import EnvBatch, EnvTask, Feet, applied_input, checked_action, observed, projection_of
 from tflsim.kernels.env_step import ARC, CODE, DIST, PROGRESS, REWARD, SLIP, T
 from tflsim.runs.simulation import InitialCondition
 from tflsim.sim import rules
@@ -160,18 +160,23 @@ class PathFollowingEnv(gym.Env):
         self.render_mode, self.rrd_path, self.render_size = render_mode, rrd_path, render_size
         self.include_state, self.include_transverse = include_state, include_transverse
         self._lower, self._upper = self.vehicle.state_bounds()
-        self._transverse = None
-        if include_transverse:
-            degree = self.vehicle.spec.approximate_relative_degree
-            self._transverse = TFLController(self.vehicle, self.path, relative_degree=degree)
-        limit = self.vehicle.input_limit
-        # float64: an action is applied exactly as given (a controller acting through the env
-        # reproduces tflsim run bit for bit).
-        self.action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
-        size = 3 + len(self.task.lookahead) + (self._transverse.relative_degree if self._transverse else 0)
-        size += self.vehicle.n if include_state else 0
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
-        # The compiled step's row: the observation, the state twice, the output point (env_step.observe).
+        self._observer = Observer(
+            self.vehicle,
+            self.path,
+            lookahead=self.task.lookahead,
+            period=options.control_period,
+            transverse=include_transverse,
+            include_state=include_state,
+            curvature=self.task.curvature,
+        )
+        self.action_space = self.task.action_space()
+        self._action_mapping = self.task.action_mapping
+        observe_xi = self._observer.observe_xi
+        size = 3 + len(self.task.lookahead) + observe_xi + (self.vehicle.n if include_state else 0)
+        self._columns, self._factors = self.task.observation_layout(observe_xi=observe_xi, observe_state=include_state)
+        bound = OBSERVATION_BOUND
+        self.observation_space = gym.spaces.Box(-bound, bound, shape=self._columns.shape, dtype=np.float32)
+        # The compiled step's row: the full observation row, the state twice, the output point (env_step.observe).
         n = self.vehicle.n
         self._row_parts = (
             slice(0, size),
@@ -210,7 +215,7 @@ class PathFollowingEnv(gym.Env):
             return None
         return self.task.compiled(
             path_data=data,
-            observe_xi=self._transverse.relative_degree if self._transverse else 0,
+            observe_xi=self._observer.observe_xi,
             observe_state=self.include_state,
             max_slip_ratio=self.rollout.max_slip_ratio,
         )
@@ -239,12 +244,10 @@ class PathFollowingEnv(gym.Env):
         self.initial = initial
         self.rollout.seed = int(self.np_random.integers(2**63 - 1))
         self.rollout.reset(initial.resolve(self.vehicle, self.path), near_s=initial.near_s)
-        if self._transverse is not None:
-            self._transverse.reset()
+        self._observer.reset()
         self.episode += 1
         self._ended, self._reason, self._failed = False, "", False
         self._measured = self.rollout.measured_state()
-        self._previous_output = None
         if self._task is not None:
             if self._batch is None:
                 self._batch = EnvBatch(self._task, self._plant_now(), rows=1024)
@@ -252,13 +255,13 @@ class PathFollowingEnv(gym.Env):
                 self._batch.use(self._plant_now())  # a new MjData each reset: repack
             self._batch.start(np.array([0]), self.rollout.x[None], feet=Feet.of([self.rollout.projection]))
             row = self._batch.obs[0].copy()
-            return row[self._row_parts[0]], self._info_compiled("", self._batch.report[0].tolist(), row)
-        return self._observation(), self._info("")
+            return self._observed(row), self._info_compiled("", self._batch.report[0].tolist(), row)
+        return self._observed(self._observation()), self._info("")
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self._ended:
             raise RuntimeError("the episode has ended; call reset() first")
-        value = checked_action(action, (1,)).item()
+        value = applied_input(checked_action(action, (1,)).item(), *self._action_mapping)
         batch = self._batch
         if batch is not None:  # the compiled step (tflsim.kernels.env_batch): one call
             batch.u[0] = value
@@ -272,14 +275,13 @@ class PathFollowingEnv(gym.Env):
                 terminated = truncated = False
             row = batch.obs[0].copy()  # one copy: the observation and the info's arrays are views of it
             return (
-                row[self._row_parts[0]],
+                self._observed(row),
                 report[REWARD],
                 terminated,
                 truncated,
                 self._info_compiled(self._reason, report, row),
             )
-        u = min(max(value, -self.vehicle.input_limit), self.vehicle.input_limit)
-        before = self.rollout.progress
+        u = value
         reason = self.rollout.apply(u)
         terminated = bool(reason)
         truncated = False
@@ -293,18 +295,16 @@ class PathFollowingEnv(gym.Env):
             if not reason and self.rollout.t >= self.task.time_limit - 1e-9:
                 reason = rules.EPISODE_REASONS[rules.TIME_LIMIT]
             truncated = bool(reason)
-        w_progress, w_error, w_effort = self.task.weights
-        e = self.rollout.projection.distance if not terminated or math.isfinite(self.rollout.projection.distance) else 0
-        reward = rules.step_reward(
-            w_progress, w_error, w_effort, self.rollout.progress - before, e, u, self.control_period
-        )
+        w_error, w_effort, u_scale = self.task.reward_parameters
+        e = self.rollout.projection.distance
+        reward = rules.step_reward(w_error, w_effort, e, u, self.path.tube_radius, u_scale)
         self._measured = self.rollout.measured_state() if not (terminated and "diverged" in reason) else self.rollout.x
         if terminated or truncated:
             self._ended = True
             self.rollout.record(math.nan)
             self._reason, self._failed = reason, terminated
             self._finish_recording()
-        return self._observation(), float(reward), terminated, truncated, self._info(reason)
+        return self._observed(self._observation()), float(reward), terminated, truncated, self._info(reason)
 
     def _end_compiled(self, code: int, report: list[float]) -> None:
         """The compiled step's episode ended with ``code``."""
@@ -363,32 +363,19 @@ class PathFollowingEnv(gym.Env):
         return t, b.x[0], math.nan, b.dist[0], b.progress[0], False, False, b.slip[0], b.y[0], b.s_last[0], ()
 
     # ------------------------------------------------------------------ observation
+    def _observed(self, row: np.ndarray) -> np.ndarray:
+        """The observation (m,) float32 from a step's full row (:func:`tflsim.kernels.env_batch.observed`)."""
+        return observed(row[None], self._columns, self._factors)[0]
+
     def _observation(self) -> np.ndarray:
+        """The full row of the Python step (:meth:`controllers.observation.Observer.row`)."""
         x = self._measured
-        y = self.vehicle.output(x)
-        projection = self.path.project(y, hint=self.rollout.projection) if x is not self.rollout.x else None
+        projection = None
+        if x is not self.rollout.x:  # measured with noise: its own output point's projection
+            projection = self.path.project(self.vehicle.output(x), hint=self.rollout.projection)
         projection = projection or self.rollout.projection
-        velocity = self.vehicle.output_velocity(x)
-        ahead = projection.s + self.task.lookahead
-        ahead = np.mod(ahead, self.path.length) if self.path.closed else np.clip(ahead, 0.0, self.path.length)
-        curvatures = np.interp(ahead, *self.task.curvature)
-        tx, ty = projection.tangent
-        heading_error = math.atan2(tx * velocity[1] - ty * velocity[0], tx * velocity[0] + ty * velocity[1])
-        # Speed from the output point's motion over the last period (the model's own velocity would
-        # assume the nominal speed, e.g. during a stall).
-        previous = getattr(self, "_previous_output", None)
-        speed = (
-            float(np.hypot(*velocity)) if previous is None else float(np.hypot(*(y - previous))) / self.control_period
-        )
-        self._previous_output = y
-        parts = [[projection.distance, heading_error, speed], curvatures]
-        if self._transverse is not None:
-            self._transverse.observe_speed(self.rollout.disturbances.measured_speed_factor(self.rollout.t))
-            xi, _, _, _ = self._transverse.transverse(x)
-            parts.append(np.nan_to_num(np.asarray(xi, dtype=float), nan=0.0, posinf=0.0, neginf=0.0))
-        if self.include_state:
-            parts.append(x)
-        return np.concatenate([np.asarray(p, dtype=float).reshape(-1) for p in parts])
+        factor = self.rollout.disturbances.measured_speed_factor(self.rollout.t)
+        return self._observer.row(x, projection, speed_factor=factor)
 
     def _info(self, reason: str) -> dict[str, Any]:
         return {

@@ -49,7 +49,9 @@ class ControllerPolicy:
         return cls(make_controller(name, base.vehicle, base.path, **options), env=env)
 
     def __call__(self, observation: np.ndarray, info: dict[str, Any]) -> np.ndarray:
-        """The action (1,) float64 for the state ``info["state"]`` at ``info["time"]``."""
+        """The action (1,) float64 for the state ``info["state"]`` at ``info["time"]``: the
+        controller's input, as the env's normalised action where it has one (the input over the
+        env's action limit; without ``env``, the input itself)."""
         if info["time"] == 0.0 and self._episode_time != 0.0:
             self.controller.reset()  # a new episode: forget projection hints and references
         self._episode_time = info["time"]
@@ -58,4 +60,4 @@ class ControllerPolicy:
         if projection is not None:
             self.controller.offer_projection(projection, info.get("output"))
         self.last = self.controller.control(np.asarray(info["state"], dtype=float), info["time"])
-        return np.array([self.last.u])
+        return np.array([self.last.u if self._env is None else self._env.task.action_of(self.last.u)])

@@ -1,6 +1,7 @@
 """What the single and the vector env share about their task, written once: the options and their
-defaults, each vehicle's default path, and what the options resolve to for a vehicle on a path
-(the nominal speed, the look-ahead distances, the time limit, the curvature table)."""
+defaults, and what the options resolve to for a vehicle on a path (the nominal speed, the
+look-ahead distances, the time limit, the curvature table, the action's scale, the observation's
+columns and scales). Each vehicle's defaults are :mod:`tflsim.envs.defaults`'."""
 
 from __future__ import annotations
 
@@ -9,22 +10,17 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import gymnasium as gym
 import numpy as np
 
+from controllers.observation import LOOKAHEAD_SECONDS, curvature_table, observation_layout
 from models import PhysicsOptions, Vehicle, get_vehicle
 from paths import Path, get_path
 from paths.compiled import PathData
+from tflsim.envs.defaults import ACTION_LIMITS, DEFAULT_PATHS
 from tflsim.kernels.env_batch import EnvTask
 from tflsim.kernels.source import generated
 from tflsim.runs.simulation import InitialCondition, start_offset_limit
-
-#: Each vehicle's default path: the thesis's, or a closed one of the vehicle's size.
-DEFAULT_PATHS = {
-    "unicycle": "circle:radius=5",
-    "car": "indy",
-    "hovercraft": "ontario",
-    "trailer": "sine",
-}
 
 
 @dataclass(frozen=True)
@@ -35,16 +31,23 @@ class TaskOptions:
       control_period: s between actions (a whole number of physics steps).
       physics: MuJoCo options (the vector env always uses the fleet's joint servos).
       time_limit: s after which an episode is truncated; ``None``: 1.5 x the path's length at
-        the vehicle's nominal path speed.
+        the vehicle's nominal path speed. The registered ``max_episode_steps``
+        (:data:`tflsim.envs.defaults.EPISODE_STEPS`) ends a learner's episodes sooner.
       offset_range: a random start's sideways offset is drawn from ``U(-a, a)`` m,
         ``a = min(offset_range, tube radius / 2)``.
       heading_range: a random start's heading offset is drawn from ``U(-h, h)`` rad.
       random_start: on a closed path, start at an arc length drawn from ``U(0, L)`` (else 0).
-      progress_weight, error_weight, effort_weight: the reward's weights
-        (:func:`tflsim.sim.rules.step_reward`: per m of progress, per m^2 s of squared
-        cross-track error, per squared input unit x s).
+      error_weight, effort_weight: the reward's weights (:func:`tflsim.sim.rules.step_reward`:
+        ``1 - error_weight |e| / R - effort_weight (u / u_a)^2`` a step, R the tube radius, u_a the
+        action limit).
       lookahead: the observation's curvature look-ahead distances, m; ``None``: 0, 1, 2 and 4 x
         the vehicle's nominal path speed x 1 s.
+      normalize_action: the action is ``Box(-1, 1, (1,), float32)``, ``u = a x action_limit``
+        (beyond +-1 clipped); ``False``: the input itself, ``Box(-u_max, u_max, (1,), float64)``.
+      action_limit: the input of a normalised action of 1, in the input's unit; ``None``: the
+        vehicle's :data:`tflsim.envs.defaults.ACTION_LIMITS` entry; capped at ``u_max``.
+      normalize_observation: each component divided by its scale (:meth:`Task.observation_layout`),
+        so that a component is about +-1 where the task is; else in its own unit.
     """
 
     control_period: float = 0.01
@@ -53,19 +56,26 @@ class TaskOptions:
     offset_range: float = 1.0
     heading_range: float = 0.1
     random_start: bool = True
-    progress_weight: float = 1.0
     error_weight: float = 1.0
-    effort_weight: float = 0.01
+    effort_weight: float = 0.0
     lookahead: Sequence[float] | None = None
+    normalize_action: bool = True
+    action_limit: float | None = None
+    normalize_observation: bool = False
 
     def __post_init__(self) -> None:
         if not _number_at_least(self.control_period, 0.0) or self.control_period == 0:
             raise ValueError(f"control_period must be > 0 s, got {self.control_period!r}")
         if self.time_limit is not None and not (_number_at_least(self.time_limit, 0.0) and self.time_limit > 0):
             raise ValueError(f"time_limit must be > 0 s or None (1.5 laps' time), got {self.time_limit!r}")
-        for name in ("offset_range", "heading_range", "progress_weight", "error_weight", "effort_weight"):
+        for name in ("offset_range", "heading_range", "error_weight", "effort_weight"):
             if not _number_at_least(getattr(self, name), 0.0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {getattr(self, name)!r}")
+        if self.action_limit is not None and not (_number_at_least(self.action_limit, 0.0) and self.action_limit > 0):
+            raise ValueError(f"action_limit must be > 0 (the input's unit) or None, got {self.action_limit!r}")
+        for name in ("random_start", "normalize_action", "normalize_observation"):
+            if not isinstance(getattr(self, name), bool | np.bool_):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.lookahead is not None:
             distances = np.asarray(self.lookahead, dtype=float)
             if distances.ndim != 1 or not np.all(np.isfinite(distances)):
@@ -101,6 +111,7 @@ class Task:
       nominal_speed: the output point's speed on the path, m/s.
       lookahead: the look-ahead distances (K,), m. time_limit: s.
       curvature: the look-ahead's table (s (M,), kappa (M,)) (:func:`curvature_table`).
+      action_limit: the input of a normalised action of 1 (the input's unit).
     """
 
     vehicle: Vehicle
@@ -110,12 +121,49 @@ class Task:
     lookahead: np.ndarray
     time_limit: float
     curvature: tuple[np.ndarray, np.ndarray]
+    action_limit: float
 
     @property
-    def weights(self) -> tuple[float, float, float]:
-        """The reward's (progress, error, effort) weights."""
+    def reward_parameters(self) -> tuple[float, float, float]:
+        """:func:`tflsim.sim.rules.step_reward`'s (error weight, effort weight, effort's input scale)."""
         o = self.options
-        return o.progress_weight, o.error_weight, o.effort_weight
+        return o.error_weight, o.effort_weight, self.action_limit
+
+    @property
+    def action_mapping(self) -> tuple[float, float]:
+        """:func:`controllers.observation.applied_input`'s (scale, bound): the input is the action x scale,
+        clipped to +-bound (the action limit for a normalised action, else the vehicle's u_max)."""
+        if self.options.normalize_action:
+            return self.action_limit, self.action_limit
+        return 1.0, self.vehicle.input_limit
+
+    def action_space(self) -> gym.spaces.Box:
+        """One vehicle's action space: ``Box(-1, 1, (1,), float32)`` normalised, else the input's
+        ``Box(-u_max, u_max, (1,), float64)`` (float64: applied exactly as given, so a controller
+        acting through the env reproduces ``tflsim run`` bit for bit)."""
+        if self.options.normalize_action:
+            return gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        limit = self.vehicle.input_limit
+        return gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
+
+    def action_of(self, u: float) -> float:
+        """The action that applies the input ``u`` (within the action's range): what a controller
+        acting through the env returns."""
+        scale, _ = self.action_mapping
+        return u / scale
+
+    def observation_layout(self, *, observe_xi: int, observe_state: bool) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`controllers.observation.observation_layout` for this task: the observation's columns
+        of the full row and their factors (the inverse scales with ``normalize_observation``)."""
+        return observation_layout(
+            lookahead_count=len(self.lookahead),
+            observe_xi=observe_xi,
+            state_size=self.vehicle.n if observe_state else 0,
+            tube_radius=self.path.tube_radius,
+            nominal_speed=self.nominal_speed,
+            max_curvature=float(np.max(np.abs(self.curvature[1]))),
+            normalize=self.options.normalize_observation,
+        )
 
     def start_limits(self) -> tuple[list[float], list[float]]:
         """A random start's bounds: (lower, upper) for the offset (m), the heading offset (rad) and,
@@ -147,7 +195,7 @@ class Task:
             path_data=path_data,
             module=generated(spec, spec.approximate_relative_degree),
             period=self.options.control_period,
-            weights=self.weights,
+            reward=self.reward_parameters,
             time_limit=self.time_limit,
             lookahead=self.lookahead,
             curvature=self.curvature,
@@ -171,7 +219,8 @@ def resolve_task(
     followed = get_path(path if path is not None else DEFAULT_PATHS.get(vehicle, model.spec.analysis_path))
     on_path = InitialCondition().resolve(model, followed)
     nominal = float(np.linalg.norm(model.output_velocity(on_path)))
-    lookahead = options.lookahead if options.lookahead is not None else [0.0, 1.0, 2.0, 4.0] * np.array(nominal)
+    lookahead = options.lookahead if options.lookahead is not None else np.array(LOOKAHEAD_SECONDS) * nominal
+    action_limit = options.action_limit if options.action_limit is not None else ACTION_LIMITS.get(vehicle, math.inf)
     return Task(
         vehicle=model,
         path=followed,
@@ -180,11 +229,5 @@ def resolve_task(
         lookahead=np.asarray(lookahead, dtype=float),
         time_limit=options.time_limit if options.time_limit is not None else 1.5 * followed.length / nominal,
         curvature=curvature_table(followed),
+        action_limit=min(float(action_limit), model.input_limit),
     )
-
-
-def curvature_table(path: Path, spacing: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
-    """(s, kappa) every <= ``spacing`` m along ``path``: the look-ahead curvature is interpolated from
-    it (an exact arc-length inversion per look-ahead point would cost more than the physics)."""
-    s = np.linspace(0.0, path.length, max(64, int(path.length / spacing) + 1))
-    return s, path.curvature(s)

@@ -7,8 +7,11 @@ projection, rewards, episode ends, observations) is one compiled call per model
 (:class:`tflsim.kernels.env_batch.EnvBatch`, the single environment's kernel), instead of N Python
 environments.
 Observations, actions, rewards and episode ends are those of :class:`tflsim.envs.env.PathFollowingEnv`
-with ``physics=PhysicsOptions(actuation="joint")`` (without ``include_state`` or scenarios);
-finished sub-environments reset on the next step (gymnasium's next-step autoreset).
+with ``physics=PhysicsOptions(actuation="joint")`` (without ``include_state`` or scenarios).
+Finished sub-environments reset on the next step (gymnasium's next-step autoreset) or, with
+``autoreset_mode="same_step"``, in the step that ends them (their last observation and info are
+the info's ``final_obs`` and ``final_info``, as gymnasium's vector envs give them). For
+stable-baselines3: :class:`tflsim.envs.sb3.BatchedVecEnv`.
 """
 
 from __future__ import annotations
@@ -26,13 +29,23 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from controllers.numeric_law import numeric_law
+from controllers.observation import OBSERVATION_BOUND
 from paths import Path
 from paths import compiled as compiled_paths
 from paths.compiled import path_data
 from tflsim.envs.task import TaskOptions, resolve_task
 from tflsim.kernels import closed_loop as loop
 from tflsim.kernels.drivers import fleet_plant
-from tflsim.kernels.env_batch import EnvBatch, Feet, ShardedStep, checked_action, project_points
+from tflsim.kernels.env_batch import (
+    EnvBatch,
+    Feet,
+    ShardedStep,
+    applied_input,
+    checked_action,
+    observed,
+    observed_rows,
+    project_points,
+)
 from tflsim.runs.simulation import place_beside
 from tflsim.sim.rules import TIME_LIMIT
 
@@ -64,12 +77,23 @@ class PathFollowingVectorEnv(VectorEnv):
     and in a forked child of a process that used them, on Python threads, ~0.13 ms a step); the
     physics is always the fleet's joint servos (``physics.actuation`` is set to ``"joint"``).
 
+    ``max_episode_steps``: steps after which a sub-environment's episode is truncated (what
+    ``gymnasium.make_vec`` passes from the registry, :data:`tflsim.envs.defaults.EPISODE_STEPS`);
+    ``None``: the task's ``time_limit`` alone. ``autoreset_mode``: ``"next_step"`` (default) or
+    ``"same_step"`` (gymnasium's :class:`~gymnasium.vector.AutoresetMode` or its value), declared
+    in :attr:`metadata`.
+
     :meth:`step` takes actions of the batched action space's shape ``(num_envs, 1)``, as gymnasium's
     vector API does, not ``(num_envs,)``; another shape or a non-finite action is a ``ValueError``
     and steps nothing.
+
+    Infos (arrays of N, each with gymnasium's ``_key`` mask): ``cross_track_error`` (m),
+    ``progress`` (m), ``time`` (s) after the step; with same-step autoreset, ``final_obs`` (N,
+    objects: a finished sub-environment's last observation, else None) and ``final_info`` (those
+    three of its last step).
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012 (gymnasium's convention)
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}  # noqa: RUF012 (gymnasium's convention; per instance below)
 
     def __init__(
         self,
@@ -79,24 +103,48 @@ class PathFollowingVectorEnv(VectorEnv):
         *,
         vehicle_params: dict[str, float] | None = None,
         threads: int = 1,
+        max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **task_options: Any,
     ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
         if not (isinstance(threads, int) and threads >= 1):
             raise ValueError(f"threads must be a whole number >= 1, got {threads!r}")
+        if max_episode_steps is not None and not (
+            isinstance(max_episode_steps, int | np.integer) and not isinstance(max_episode_steps, bool)
+        ):
+            raise ValueError(f"max_episode_steps must be a whole number of steps or None, got {max_episode_steps!r}")
+        modes = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+        if autoreset_mode not in modes and autoreset_mode not in [m.value for m in modes]:
+            raise ValueError(
+                f"autoreset_mode must be one of {[m.value for m in modes]}, got {autoreset_mode!r} "
+                "(a disabled autoreset is not offered: a finished sub-environment would need a partial reset)"
+            )
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         options = TaskOptions.from_keywords(task_options, owner="PathFollowingVectorEnv")
-        self.task = resolve_task(vehicle, path, vehicle_params=vehicle_params, options=options)
+        task = resolve_task(vehicle, path, vehicle_params=vehicle_params, options=options)
+        if max_episode_steps is not None:
+            if max_episode_steps < 1:
+                raise ValueError(f"max_episode_steps must be at least 1 (or None), got {max_episode_steps}")
+            task = dataclasses.replace(
+                task, time_limit=min(task.time_limit, int(max_episode_steps) * options.control_period)
+            )
+        self.task = task
+        self.max_episode_steps = max_episode_steps
         self.num_envs = num_envs
         self.vehicle, self.path, self.control_period = self.task.vehicle, self.task.path, options.control_period
         relative_degree = self.vehicle.spec.approximate_relative_degree
         r = numeric_law(self.vehicle.spec, relative_degree).relative_degree
         self._physics = dataclasses.replace(options.physics, actuation="joint")
         self._task = self.task.compiled(path_data=path_data(self.path), observe_xi=r, observe_state=False, info=False)
-        limit = self.vehicle.input_limit
-        self.single_action_space = gym.spaces.Box(-limit, limit, shape=(1,), dtype=np.float64)
-        size = (self._task.observation_size,)
-        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, shape=size, dtype=np.float64)
+        self.single_action_space = self.task.action_space()
+        self._action_mapping = self.task.action_mapping
+        self._columns, self._factors = self.task.observation_layout(observe_xi=r, observe_state=False)
+        size = self._columns.shape
+        bound = OBSERVATION_BOUND
+        self.single_observation_space = gym.spaces.Box(-bound, bound, shape=size, dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._action_shape = self.action_space.shape
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -150,20 +198,52 @@ class PathFollowingVectorEnv(VectorEnv):
         for _, batch in self._batches or ():  # the same seed, the same episodes: MuJoCo's data afresh too
             mujoco.mj_resetData(batch.plant.model, batch.plant.data)
         self._start(self._draw(which, options), which)
-        return self._observations(), {}
+        return self._observations(), self._infos()
 
     def step(self, actions: np.ndarray):
         if self._batches is None:
             raise RuntimeError("call reset() before step()")
         u = checked_action(actions, self._action_shape, "actions")
         shared = self._shared
-        restarts = _take_actions(u, shared["u"], shared["code"], loop.RUNNING)
+        scale, bound = self._action_mapping
+        restarts = _take_actions(u, shared["u"], shared["code"], loop.RUNNING, scale, bound)
         restarting = np.flatnonzero(shared["code"] != loop.RUNNING) if restarts else None
         self._advance()
         if restarting is not None:  # gymnasium's next-step autoreset: these start over instead
             self._start(self._draw(restarting, {}), restarting)
         ends = (loop.RUNNING, loop.FINISHED, TIME_LIMIT)
-        return *_outcome(shared["code"], shared["reward"], shared["obs"], self._task.observation_size, ends), {}
+        observations, rewards, terminated, truncated = _outcome(
+            shared["code"], shared["reward"], shared["obs"], self._columns, self._factors, ends
+        )
+        infos = self._infos()
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            ended = np.flatnonzero(terminated | truncated)
+            if len(ended):  # their last observation and info into final_*, then a new start
+                final_obs = np.full(self.num_envs, None, dtype=object)
+                for i in ended:
+                    final_obs[i] = observations[i].copy()
+                mask = terminated | truncated
+                infos["final_obs"], infos["_final_obs"] = final_obs, mask
+                infos["final_info"] = {key: value.copy() for key, value in infos.items() if key in _INFO_KEYS}
+                infos["final_info"].update({f"_{key}": mask.copy() for key in _INFO_KEYS})
+                infos["_final_info"] = mask.copy()
+                self._start(self._draw(ended, {}), ended)
+                observations[ended] = self._observations()[ended]
+                fresh = self._infos()
+                for key in _INFO_KEYS:
+                    infos[key][ended] = fresh[key][ended]
+        return observations, rewards, terminated, truncated, infos
+
+    def _infos(self) -> dict[str, np.ndarray]:
+        """The sub-environments' infos now (:data:`_INFO_KEYS`, each with its all-True mask)."""
+        infos = {}
+        for key, attribute in _INFO_KEYS.items():
+            parts = [getattr(batch, attribute) for _, batch in self._batches]
+            values = np.concatenate(parts) if len(parts) > 1 else parts[0].copy()
+            if key == "time":
+                values = values * self.control_period
+            infos[key], infos[f"_{key}"] = values, np.ones(self.num_envs, dtype=bool)
+        return infos
 
     def _start(self, starts: _Starts, which: np.ndarray) -> None:
         """Put vehicles ``which`` (k,) at :meth:`_draw`'s ``starts``, moving as the twin does at zero input.
@@ -196,7 +276,8 @@ class PathFollowingVectorEnv(VectorEnv):
                 batch.start(local, x[mine], feet=feet, drifts=drifts[mine], outputs=starts.outputs[mine])
 
     def _observations(self) -> np.ndarray:
-        return self._shared["obs"][:, : self._task.observation_size].copy()
+        """Every sub-environment's observation now (N, m) float32."""
+        return observed(self._shared["obs"], self._columns, self._factors)
 
     def _advance(self) -> None:
         """One control period of every shard: in one call on numba's threads, or where they are not
@@ -223,34 +304,47 @@ class PathFollowingVectorEnv(VectorEnv):
             self._pool.shutdown()
 
 
+#: The vector env's info keys and the batch arrays they are read from (``time``: steps x period).
+_INFO_KEYS = {"cross_track_error": "dist", "progress": "progress", "time": "steps"}
+
+
 # A step's array work around the compiled call, compiled too: as numpy calls, ~40 us a step at 1,000
 # vehicles (each ~4x its cost in a warm loop: the physics has just evicted numpy's code and data).
 # The codes are arguments: numba's cache would keep constants of other files after they changed.
 @numba.njit(cache=True, nogil=True)
-def _take_actions(actions: np.ndarray, u: np.ndarray, code: np.ndarray, running: int) -> int:
-    """``actions`` (N, 1) into ``u`` (N,); returns how many sub-environments restart this step
-    (``code`` not ``running``)."""
+def _take_actions(
+    actions: np.ndarray, u: np.ndarray, code: np.ndarray, running: int, scale: float, bound: float
+) -> int:
+    """``actions`` (N, 1) into the inputs ``u`` (N,) (:func:`controllers.observation.applied_input` with
+    ``scale`` and ``bound``); returns how many sub-environments restart this step (``code`` not
+    ``running``)."""
     restarts = 0
     for i in range(actions.shape[0]):
-        u[i] = actions[i, 0]
+        u[i] = applied_input(actions[i, 0], scale, bound)
         restarts += code[i] != running
     return restarts
 
 
 @numba.njit(cache=True, nogil=True)
 def _outcome(
-    code: np.ndarray, reward: np.ndarray, obs: np.ndarray, size: int, ends: tuple[int, int, int]
+    code: np.ndarray,
+    reward: np.ndarray,
+    obs: np.ndarray,
+    columns: np.ndarray,
+    factors: np.ndarray,
+    ends: tuple[int, int, int],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """A step's (observations (N, size), rewards, terminated, truncated), fresh arrays, from the
-    shared ``code`` (N,), ``reward`` (N,) and ``obs`` (N, >= size); ``ends``: the codes of a
-    running sub-environment and of the two truncations (the path done, the time limit)."""
+    """A step's (observations (N, m) float32, rewards, terminated, truncated), fresh arrays, from the
+    shared ``code`` (N,), ``reward`` (N,) and full rows ``obs`` (N, >= m): each observation is the
+    rows' ``columns`` (m,) times ``factors`` (m,) (:meth:`tflsim.envs.task.Task.observation_layout`);
+    ``ends``: the codes of a running sub-environment and of the two truncations (the path done, the
+    time limit)."""
     running, finished, time_limit = ends
-    count = code.shape[0]
-    observations, rewards = np.empty((count, size)), reward.copy()
+    count, size = code.shape[0], columns.shape[0]
+    observations, rewards = np.empty((count, size), dtype=np.float32), reward.copy()
     terminated, truncated = np.empty(count, dtype=np.bool_), np.empty(count, dtype=np.bool_)
+    observed_rows(obs, columns, factors, observations)
     for i in range(count):
-        for j in range(size):
-            observations[i, j] = obs[i, j]
         ended = code[i] == finished or code[i] == time_limit
         truncated[i], terminated[i] = ended, code[i] != running and not ended
     return observations, rewards, terminated, truncated

@@ -18,6 +18,7 @@ from typing import Any, NamedTuple
 import numba
 import numpy as np
 
+from controllers import observation
 from models import Vehicle
 from paths import Path
 from paths import compiled as compiled_paths
@@ -99,7 +100,8 @@ class EnvTask:
     Attributes:
       vehicle, path: what runs where; ``path_data`` the path packed for compiled code.
       module: the vehicle's generated module (:func:`tflsim.kernels.source.generated`).
-      period: control period, s. weights: reward weights (progress, error, effort).
+      period: control period, s. reward: :func:`tflsim.sim.rules.step_reward`'s (error weight,
+        effort weight, effort's input scale).
       time_limit: s. lookahead: (L,) m. curvature: (s, kappa) table, m and 1/m.
       observe_xi: transverse coordinates observed (their count, else 0). observe_state: the state too.
       info: each row of :attr:`EnvBatch.obs` carries the state twice and the output point after the
@@ -112,7 +114,7 @@ class EnvTask:
     path_data: PathData
     module: object
     period: float
-    weights: tuple[float, float, float]
+    reward: tuple[float, float, float]
     time_limit: float
     lookahead: np.ndarray
     curvature: tuple[np.ndarray, np.ndarray]
@@ -155,7 +157,7 @@ class EnvBatch:
         self.u_path, self.seg, self.dist = np.zeros(count), np.zeros(count, dtype=np.int64), np.zeros(count)
         self.at_end, self.fresh = np.zeros(count, dtype=np.bool_), np.ones(count, dtype=np.bool_)
         self.y, self.previous = np.zeros((count, 2)), np.zeros((count, 2))
-        self.progress, self.s_last, self.before = np.zeros(count), np.zeros(count), np.zeros(count)
+        self.progress, self.s_last = np.zeros(count), np.zeros(count)
         self.open_target, self.slip_limit, self.slip = np.zeros(count), np.zeros(count), np.zeros(count)
         self.end_time = np.full(count, np.nan)  # where an episode ended within a step, s
         self.tg, self.x = np.zeros(plant.qadr.shape), np.zeros((count, n))
@@ -183,7 +185,7 @@ class EnvBatch:
             "curve_k": task.curvature[1],
         }  # fmt: skip
         timestep = plant.model.opt.timestep
-        self.config = np.array([timestep, task.period, vehicle.input_limit, *task.weights, task.time_limit])
+        self.config = np.array([timestep, task.period, vehicle.input_limit, *task.reward, task.time_limit])
         substeps = rules.physics_steps(task.period, timestep)
         flags = [plant.mode, substeps, task.observe_xi, int(task.observe_state), int(task.info), 0]
         self.flags = np.array(flags, dtype=np.int64)
@@ -343,6 +345,19 @@ def _start_threads(values: np.ndarray) -> None:
 
 
 # Module globals: one lookup each a step, not an attribute lookup more.
+#: :func:`controllers.observation.observed_rows` and :func:`controllers.observation.applied_input`,
+#: compiled: what both envs make of a step's rows and of an action.
+observed_rows = numba.njit(observation.observed_rows, cache=True, nogil=True)
+applied_input = numba.njit(observation.applied_input, cache=True, nogil=True)
+
+
+def observed(rows: np.ndarray, columns: np.ndarray, factors: np.ndarray) -> np.ndarray:
+    """The observations (N, m) float32 of full rows (N, >= m) (:data:`observed_rows`)."""
+    out = np.empty((rows.shape[0], len(columns)), dtype=np.float32)
+    observed_rows(rows, columns, factors, out)
+    return out
+
+
 _FLOAT64, _FLOAT32, _NDARRAY, _isfinite = np.dtype(np.float64), np.dtype(np.float32), np.ndarray, math.isfinite
 
 

@@ -46,7 +46,7 @@ from tflsim.sim.rules import (
 
 #: Indices of ``config`` (float64): physics step (s), control period (s), input limit, reward
 #: weights (progress, error, effort), time limit (s).
-TIMESTEP, PERIOD, LIMIT, W_PROGRESS, W_ERROR, W_EFFORT, TIME_LIMIT_S = range(7)
+TIMESTEP, PERIOD, LIMIT, W_ERROR, W_EFFORT, U_SCALE, TIME_LIMIT_S = range(7)
 #: Indices of ``flags`` (int64): actuation mode, physics steps a period, observe the transverse
 #: coordinates (their count, else 0), observe the state (1/0), write the info columns after the
 #: observation (1/0: a one-vehicle env's; a vector env has none); FINISH: the call finishes the
@@ -83,9 +83,7 @@ def log_row(i, t, u, x, dist, progress, slip, y, s_last, rows, row_count):
     row_count[0] = k + 1
 
 
-def score(
-    i, path, lower, upper, config, u, steps, dist, at_end, progress, s_last, before, open_target, x, code, reward
-):
+def score(i, path, lower, upper, config, u, steps, dist, at_end, progress, s_last, open_target, x, code, reward):
     """Vehicle ``i``'s episode end into ``code[i]`` (``RUNNING`` if it goes on) and its reward."""
     c = code[i]
     diverged = c != RUNNING
@@ -103,11 +101,7 @@ def score(
             c = FINISHED
         elif steps[i] * config[PERIOD] >= config[TIME_LIMIT_S] - 1e-9:
             c = TIME_LIMIT
-    terminated = c != RUNNING and c != FINISHED and c != TIME_LIMIT
-    e = dist[i] if not terminated or math.isfinite(dist[i]) else 0.0
-    reward[i] = step_reward(
-        config[W_PROGRESS], config[W_ERROR], config[W_EFFORT], progress[i] - before[i], e, u[i], config[PERIOD]
-    )
+    reward[i] = step_reward(config[W_ERROR], config[W_EFFORT], dist[i], u[i], path.tube_radius, config[U_SCALE])
     code[i] = c
 
 
@@ -186,7 +180,7 @@ def report_row(i, period, steps, end_time, s_last, progress, dist, u_path, seg, 
 def env_step(
     m, d, qpos, qvel, qacc, ctrl, act_vel, warnings, qadr, dadr, ctrl_ids, servo_targets, P, S, pos_states,
     rate_states, rate_joints, path, params, lower, upper, lookahead, curve_s, curve_k, config, flags, u, steps,
-    u_path, seg, dist, at_end, y, progress, s_last, before, open_target, slip_limit, slip, end_time, tg, x, previous,
+    u_path, seg, dist, at_end, y, progress, s_last, open_target, slip_limit, slip, end_time, tg, x, previous,
     fresh, code, reward, pending, obs, rows, row_count, report, scratch,
 ):  # fmt: skip
     """One control period of every running sub-environment (``code[i] == RUNNING``) under inputs
@@ -210,7 +204,6 @@ def env_step(
         substeps = flags[SUBSTEPS]
         for i in range(count):
             u[i] = min(max(u[i], -limit), limit)
-            before[i] = progress[i]
             end_time[i] = math.nan
             pending[i] = code[i] == RUNNING  # takes this step
             if pending[i]:
@@ -277,8 +270,8 @@ def env_step(
         if flags[FINISH] == 1:
             code[i] = RUNNING
         if scored:
-            score(i, path, lower, upper, config, u, steps, dist, at_end, progress, s_last, before, open_target, x,
-                  code, reward)  # fmt: skip
+            score(i, path, lower, upper, config, u, steps, dist, at_end, progress, s_last, open_target, x, code,
+                  reward)  # fmt: skip
         observe(i, path, params, lookahead, curve_s, curve_k, flags, period, u_path, seg, dist, s_last, x, y,
                 previous, fresh, obs, report, scratch)  # fmt: skip
         report_row(i, period, steps, end_time, s_last, progress, dist, u_path, seg, at_end, reward, code, slip, report)
@@ -297,7 +290,7 @@ ARGUMENTS = arguments(env_step, {
     "S": "f8_2", "pos_states": "i8_1", "rate_states": "i8_1", "rate_joints": "i8_1", "path": "path",
     "params": "f8_1", "lower": "f8_1", "upper": "f8_1", "lookahead": "f8_1", "curve_s": "f8_1", "curve_k": "f8_1",
     "config": "f8_1", "flags": "i8_1", "u": "f8_1", "steps": "i8_1", "u_path": "f8_1", "seg": "i8_1",
-    "dist": "f8_1", "at_end": "b1_1", "y": "f8_2", "progress": "f8_1", "s_last": "f8_1", "before": "f8_1",
+    "dist": "f8_1", "at_end": "b1_1", "y": "f8_2", "progress": "f8_1", "s_last": "f8_1",
     "open_target": "f8_1", "slip_limit": "f8_1", "slip": "f8_1", "end_time": "f8_1", "tg": "f8_2", "x": "f8_2",
     "previous": "f8_2", "fresh": "b1_1", "code": "i8_1", "reward": "f8_1", "pending": "b1_1", "obs": "f8_2",
     "rows": "f8_2", "row_count": "i8_1", "report": "f8_2", "scratch": "f8_1",

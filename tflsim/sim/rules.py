@@ -78,10 +78,20 @@ def divergence(finite, warned, slip, slip_limit):
     return RUNNING if finite else NOT_FINITE
 
 
-def step_reward(w_progress, w_error, w_effort, gained, e, u, period):
-    """An environment step's reward: the progress ``gained`` (m) weighted, less the weighted squared
-    cross-track error ``e`` (m) and input ``u`` over the ``period`` (s)."""
-    return w_progress * gained - (w_error * e * e + w_effort * u * u) * period
+def step_reward(w_error, w_effort, e, u, tube, u_scale):
+    """An environment step's reward: 1, less ``w_error`` x the output point's distance ``|e|`` (m)
+    from the path as a fraction of the ``tube`` radius (m), less ``w_effort`` x ``(u / u_scale)^2``.
+
+    The distance counts at most the tube (a step that leaves it, or diverges with a non-finite ``e``,
+    counts as at the tube). With ``w_effort`` 0, every step is worth 1 - w_error |e| / R in [1 -
+    w_error, 1]: an episode's return is its step count x (1 - w_error mean|e| / R), so among
+    episodes of the same length a higher return is a smaller mean error, and an episode that leaves
+    the tube early forgoes the rest of its steps (as if at the tube from there).
+    """
+    distance = abs(e) / tube
+    if not distance <= 1.0:  # beyond the tube, or NaN
+        distance = 1.0
+    return 1.0 - w_error * distance - w_effort * (u / u_scale) * (u / u_scale)
 
 
 def physics_steps(period: float, timestep: float) -> int:
