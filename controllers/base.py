@@ -117,6 +117,17 @@ class Controller:
             self._hint = projection
         self._offered = (projection, output)
 
+    def project_output(self, y: np.ndarray):
+        """The projection of the output point ``y`` (2,) onto the path: the offered one where it is
+        of this very point (:meth:`offer_projection`), else projected from the last (``_hint``),
+        which it becomes."""
+        offered, point = getattr(self, "_offered", (None, None))
+        if offered is not None and point is not None and np.array_equal(point, y):
+            self._hint = offered
+        else:
+            self._hint = self.path.project(y, hint=getattr(self, "_hint", None))
+        return self._hint
+
     def observe_speed(self, factor: float) -> None:
         """The vehicle's speed is now ``factor`` x nominal (a measured speed, e.g. in a stall).
 

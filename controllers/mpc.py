@@ -251,12 +251,7 @@ class ModelPredictive(Controller):
         replaces the base's ``_law``: a decision also reports its solve)."""
         solve_time, failed = math.nan, False
         if t >= self._next_solve - 1e-9:  # only a solve needs the output point's projection
-            y = self.vehicle.output(x)
-            offered, point = getattr(self, "_offered", (None, None))
-            if offered is not None and point is not None and np.array_equal(point, y):
-                self._hint = offered
-            else:
-                self._hint = self.path.project(y, hint=self._hint)
+            self.project_output(self.vehicle.output(x))
             solve_time, failed = self._solve(np.asarray(x, dtype=float), t)
             self._next_solve = t + self.solve_period
         out = self.saturate(self._planned(t), False, (), solve_time=solve_time, solve_failed=failed)

@@ -6,6 +6,7 @@ import difflib
 import inspect
 
 from controllers.base import Controller
+from controllers.learned import PPOPolicy, SACPolicy
 from controllers.lqr import LQR
 from controllers.mpc import ModelPredictive
 from controllers.pure_pursuit import PurePursuit
@@ -16,7 +17,8 @@ from models import Vehicle
 from paths import Path
 
 CONTROLLERS: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (TFLController, PurePursuit, Stanley, LQR, TrajectoryTracking, ModelPredictive)
+    cls.name: cls
+    for cls in (TFLController, PurePursuit, Stanley, LQR, TrajectoryTracking, ModelPredictive, PPOPolicy, SACPolicy)
 }
 
 

@@ -135,7 +135,7 @@ def _compared_episodes(env_id, steps, scale, **options):
         ("tflsim/Car-v0", {"path": "circle:radius=100", "physics": PhysicsOptions(actuation="joint")}, 300, 0.2, ""),
         ("tflsim/Hovercraft-v0", {"include_state": True}, 300, 0.2, ""),
         ("tflsim/Trailer-v0", {}, 300, 0.2, ""),
-        ("tflsim/Car-v0", {"path": "circle:radius=30", "action_limit": 5.0}, 10_000, 1.0, "left the path's tube"),
+        ("tflsim/Car-v0", {"path": "circle:radius=30"}, 10_000, 1.0, "left the path's tube"),
         ("tflsim/Unicycle-v0", {"path": "line:length=3"}, 10_000, 0.0, "reached the end of the path"),
         ("tflsim/Car-v0", {"path": "circle:radius=100", "time_limit": 0.2}, 10_000, 0.1, "time limit"),
     ],
@@ -147,7 +147,8 @@ def test_the_compiled_step_equals_the_python_step(env_id, options, steps, scale,
     assert compiled_env._batch is not None and python_env._batch is None
     assert len(fast) == len(python) and fast_reason == python_reason and reason in fast_reason
     for a, b in zip(fast, python):
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+        # rtol: one float32 rounding of the observation (float64 values 1e-9 apart can round apart).
+        np.testing.assert_allclose(a, b, rtol=2**-23, atol=1e-9)
     a, b = compiled_env.episode_result(), python_env.episode_result()
     assert a.reason == b.reason and a.status == b.status and a.times.shape == b.times.shape
     np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-9)
@@ -183,7 +184,7 @@ def test_leaving_the_tube_terminates_and_an_open_path_end_truncates():
     assert truncated and not terminated and info["reason"] == "reached the end of the path"
 
 
-def test_reward_is_one_less_the_weighted_error_over_the_tube_and_the_effort():
+def test_reward_is_one_less_the_weighted_error_over_its_scale_and_the_effort():
     env = gym.make(
         "tflsim/Unicycle-v0",
         path="line:length=100",
@@ -193,19 +194,21 @@ def test_reward_is_one_less_the_weighted_error_over_the_tube_and_the_effort():
         effort_weight=0.5,
     )
     env.reset(seed=0, options={"offset": 0.5, "heading_offset": 0.0})
-    _, reward, _, _, info = env.step(np.array([0.2]))  # a normalised action: 0.2 x the limit, 2 rad/s
-    tube = env.unwrapped.path.tube_radius
-    # A hand-worked step: |e| ~0.5 m of the tube, effort 0.5 x 0.2^2 = 0.02.
-    assert reward == pytest.approx(1.0 - 2.0 * abs(info["cross_track_error"]) / tube - 0.5 * 0.2**2, rel=1e-12)
-    assert 0.45 < abs(info["cross_track_error"]) < 0.55 and env.unwrapped.task.action_limit == 2.0
+    _, reward, _, _, info = env.step(np.array([0.2]))  # a normalised action: 0.2 x the limit, 1 rad/s
+    scale = env.unwrapped.path.tube_radius / 10  # the default error scale
+    # A hand-worked step: |e| ~0.5 m, effort 0.5 x 0.2^2 = 0.02.
+    assert reward == pytest.approx(1.0 - 2.0 * abs(info["cross_track_error"]) / scale - 0.5 * 0.2**2, rel=1e-12)
+    assert 0.45 < abs(info["cross_track_error"]) < 0.55 and env.unwrapped.task.action_limit == 5.0
+    assert env.unwrapped.task.reward_parameters == (2.0, 0.5, scale, 5.0)
 
 
-def test_a_step_beyond_the_tube_counts_as_at_the_tube():
+def test_a_distance_beyond_the_error_scale_counts_as_at_it():
     from tflsim.sim.rules import step_reward
 
     assert step_reward(1.0, 0.0, 3.0, 0.0, 2.0, 1.0) == 0.0
     assert step_reward(1.0, 0.0, float("nan"), 0.0, 2.0, 1.0) == 0.0
     assert step_reward(0.5, 0.0, -1.0, 0.0, 2.0, 1.0) == pytest.approx(0.75)
+    assert step_reward(1.0, 0.25, 0.0, -2.0, 2.0, 4.0) == pytest.approx(1.0 - 0.25 * 0.25)
 
 
 def test_rerun_render_mode_records_each_episode(tmp_path):
@@ -381,11 +384,11 @@ def test_correct_actions_of_any_float_kind_give_the_numbers_of_a_float64_array(c
     }
     traces = {}
     for name, actions in forms.items():
-        obs, _ = env.reset(seed=1)
-        trace = [np.r_[obs, 0.0, False, False]]
+        obs, info = env.reset(seed=1)
+        trace = [np.r_[obs, 0.0, False, False, info["true_state"]]]
         for action in actions:
-            obs, reward, terminated, truncated, _ = env.step(action)
-            trace.append(np.r_[obs, reward, terminated, truncated])
+            obs, reward, terminated, truncated, info = env.step(action)
+            trace.append(np.r_[obs, reward, terminated, truncated, info["true_state"]])
         traces[name] = np.array(trace)
     np.testing.assert_array_equal(traces["float64"], traces["list"])
     np.testing.assert_array_equal(traces["float32 as float64"], traces["float32"])
@@ -401,7 +404,9 @@ def test_both_envs_take_the_same_task_options_and_resolve_them_alike():
     batched = PathFollowingVectorEnv(2, "car", **given)
     assert single.task.options == batched.task.options == TaskOptions(**given)
     assert single.task.time_limit == batched.task.time_limit == 12.0
-    assert single.task.reward_parameters == batched.task.reward_parameters == (3.0, 0.0, 3.0)
+    assert (
+        single.task.reward_parameters == batched.task.reward_parameters == (3.0, 0.0, single.path.tube_radius / 10, 5.0)
+    )
     np.testing.assert_array_equal(single.task.lookahead, batched.task.lookahead)
     assert single.observation_space.shape == batched.single_observation_space.shape
     # The defaults resolve from the vehicle: 1.5 laps' time at the nominal speed.

@@ -17,7 +17,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     run = subparsers.add_parser("run", help="simulate a vehicle following a path (default: the car on indy with TFL)")
     run.add_argument("vehicle", nargs="?", default="car", help=f"one of {', '.join(VEHICLES)} (default car)")
     run.add_argument("path", nargs="?", default="indy", help="a path spec or file (default indy)")
-    run.add_argument("--controller", default="tfl", help="tfl, pure-pursuit, stanley, lqr or tracking")
+    run.add_argument("--controller", default="tfl", help="a controller of tflsim list (default tfl)")
     add_param(run, help="vehicle parameter")
     run.add_argument(
         "--gains", type=number_list("--gains", "6,7,8"), metavar="K1,K2,...", help="TFL gains (default: the thesis's)"

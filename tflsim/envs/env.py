@@ -171,11 +171,13 @@ class PathFollowingEnv(gym.Env):
         )
         self.action_space = self.task.action_space()
         self._action_mapping = self.task.action_mapping
+        w_error, w_effort, e_scale, u_scale = self.task.reward_parameters
+        self._reward_weights, self._reward_scales = (w_error, w_effort), (e_scale, u_scale)
         observe_xi = self._observer.observe_xi
         size = 3 + len(self.task.lookahead) + observe_xi + (self.vehicle.n if include_state else 0)
-        self._columns, self._factors = self.task.observation_layout(observe_xi=observe_xi, observe_state=include_state)
+        self.observation_layout = self.task.observation_layout(observe_xi=observe_xi, observe_state=include_state)
         bound = OBSERVATION_BOUND
-        self.observation_space = gym.spaces.Box(-bound, bound, shape=self._columns.shape, dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-bound, bound, shape=self.observation_layout[0].shape, dtype=np.float32)
         # The compiled step's row: the full observation row, the state twice, the output point (env_step.observe).
         n = self.vehicle.n
         self._row_parts = (
@@ -295,9 +297,7 @@ class PathFollowingEnv(gym.Env):
             if not reason and self.rollout.t >= self.task.time_limit - 1e-9:
                 reason = rules.EPISODE_REASONS[rules.TIME_LIMIT]
             truncated = bool(reason)
-        w_error, w_effort, u_scale = self.task.reward_parameters
-        e = self.rollout.projection.distance
-        reward = rules.step_reward(w_error, w_effort, e, u, self.path.tube_radius, u_scale)
+        reward = rules.step_reward(*self._reward_weights, self.rollout.projection.distance, u, *self._reward_scales)
         self._measured = self.rollout.measured_state() if not (terminated and "diverged" in reason) else self.rollout.x
         if terminated or truncated:
             self._ended = True
@@ -365,7 +365,7 @@ class PathFollowingEnv(gym.Env):
     # ------------------------------------------------------------------ observation
     def _observed(self, row: np.ndarray) -> np.ndarray:
         """The observation (m,) float32 from a step's full row (:func:`tflsim.kernels.env_batch.observed`)."""
-        return observed(row[None], self._columns, self._factors)[0]
+        return observed(row[None], *self.observation_layout)[0]
 
     def _observation(self) -> np.ndarray:
         """The full row of the Python step (:meth:`controllers.observation.Observer.row`)."""

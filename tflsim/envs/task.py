@@ -17,7 +17,7 @@ from controllers.observation import LOOKAHEAD_SECONDS, curvature_table, observat
 from models import PhysicsOptions, Vehicle, get_vehicle
 from paths import Path, get_path
 from paths.compiled import PathData
-from tflsim.envs.defaults import ACTION_LIMITS, DEFAULT_PATHS
+from tflsim.envs.defaults import DEFAULT_PATHS
 from tflsim.kernels.env_batch import EnvTask
 from tflsim.kernels.source import generated
 from tflsim.runs.simulation import InitialCondition, start_offset_limit
@@ -37,15 +37,18 @@ class TaskOptions:
         ``a = min(offset_range, tube radius / 2)``.
       heading_range: a random start's heading offset is drawn from ``U(-h, h)`` rad.
       random_start: on a closed path, start at an arc length drawn from ``U(0, L)`` (else 0).
-      error_weight, effort_weight: the reward's weights (:func:`tflsim.sim.rules.step_reward`:
-        ``1 - error_weight |e| / R - effort_weight (u / u_a)^2`` a step, R the tube radius, u_a the
-        action limit).
+      error_weight, effort_weight, error_scale: the reward (:func:`tflsim.sim.rules.step_reward`):
+        ``1 - error_weight min(|e|, E) / E - effort_weight (u / u_a)^2`` a step, e the cross-track
+        error (m), E the ``error_scale`` (m; ``None``: a tenth of the path's tube radius, where a
+        run fails), u_a the action limit.
       lookahead: the observation's curvature look-ahead distances, m; ``None``: 0, 1, 2 and 4 x
         the vehicle's nominal path speed x 1 s.
       normalize_action: the action is ``Box(-1, 1, (1,), float32)``, ``u = a x action_limit``
         (beyond +-1 clipped); ``False``: the input itself, ``Box(-u_max, u_max, (1,), float64)``.
-      action_limit: the input of a normalised action of 1, in the input's unit; ``None``: the
-        vehicle's :data:`tflsim.envs.defaults.ACTION_LIMITS` entry; capped at ``u_max``.
+      action_limit: the input of a normalised action of 1, in the input's unit, at most ``u_max``;
+        ``None``: the vehicle's input limit ``u_max``, which every controller of the comparison
+        has (MPC, LQR and pure pursuit reach it from the env's starts: the car's LQR leaves the
+        tube in 2 of 3 seeded episodes when clipped to 3 rad/s).
       normalize_observation: each component divided by its scale (:meth:`Task.observation_layout`),
         so that a component is about +-1 where the task is; else in its own unit.
     """
@@ -58,6 +61,7 @@ class TaskOptions:
     random_start: bool = True
     error_weight: float = 1.0
     effort_weight: float = 0.0
+    error_scale: float | None = None
     lookahead: Sequence[float] | None = None
     normalize_action: bool = True
     action_limit: float | None = None
@@ -71,6 +75,10 @@ class TaskOptions:
         for name in ("offset_range", "heading_range", "error_weight", "effort_weight"):
             if not _number_at_least(getattr(self, name), 0.0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {getattr(self, name)!r}")
+        if self.error_scale is not None and not (_number_at_least(self.error_scale, 0.0) and self.error_scale > 0):
+            raise ValueError(
+                f"error_scale must be > 0 m or None (a tenth of the tube radius), got {self.error_scale!r}"
+            )
         if self.action_limit is not None and not (_number_at_least(self.action_limit, 0.0) and self.action_limit > 0):
             raise ValueError(f"action_limit must be > 0 (the input's unit) or None, got {self.action_limit!r}")
         for name in ("random_start", "normalize_action", "normalize_observation"):
@@ -124,10 +132,12 @@ class Task:
     action_limit: float
 
     @property
-    def reward_parameters(self) -> tuple[float, float, float]:
-        """:func:`tflsim.sim.rules.step_reward`'s (error weight, effort weight, effort's input scale)."""
+    def reward_parameters(self) -> tuple[float, float, float, float]:
+        """:func:`tflsim.sim.rules.step_reward`'s (error weight, effort weight, error scale m, effort's
+        input scale)."""
         o = self.options
-        return o.error_weight, o.effort_weight, self.action_limit
+        scale = o.error_scale if o.error_scale is not None else self.path.tube_radius / 10
+        return o.error_weight, o.effort_weight, scale, self.action_limit
 
     @property
     def action_mapping(self) -> tuple[float, float]:
@@ -220,7 +230,7 @@ def resolve_task(
     on_path = InitialCondition().resolve(model, followed)
     nominal = float(np.linalg.norm(model.output_velocity(on_path)))
     lookahead = options.lookahead if options.lookahead is not None else np.array(LOOKAHEAD_SECONDS) * nominal
-    action_limit = options.action_limit if options.action_limit is not None else ACTION_LIMITS.get(vehicle, math.inf)
+    action_limit = options.action_limit if options.action_limit is not None else model.input_limit
     return Task(
         vehicle=model,
         path=followed,

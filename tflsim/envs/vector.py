@@ -141,8 +141,8 @@ class PathFollowingVectorEnv(VectorEnv):
         self._task = self.task.compiled(path_data=path_data(self.path), observe_xi=r, observe_state=False, info=False)
         self.single_action_space = self.task.action_space()
         self._action_mapping = self.task.action_mapping
-        self._columns, self._factors = self.task.observation_layout(observe_xi=r, observe_state=False)
-        size = self._columns.shape
+        self.observation_layout = self.task.observation_layout(observe_xi=r, observe_state=False)
+        size = self.observation_layout[0].shape
         bound = OBSERVATION_BOUND
         self.single_observation_space = gym.spaces.Box(-bound, bound, shape=size, dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, num_envs)
@@ -213,7 +213,7 @@ class PathFollowingVectorEnv(VectorEnv):
             self._start(self._draw(restarting, {}), restarting)
         ends = (loop.RUNNING, loop.FINISHED, TIME_LIMIT)
         observations, rewards, terminated, truncated = _outcome(
-            shared["code"], shared["reward"], shared["obs"], self._columns, self._factors, ends
+            shared["code"], shared["reward"], shared["obs"], *self.observation_layout, ends
         )
         infos = self._infos()
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
@@ -277,7 +277,7 @@ class PathFollowingVectorEnv(VectorEnv):
 
     def _observations(self) -> np.ndarray:
         """Every sub-environment's observation now (N, m) float32."""
-        return observed(self._shared["obs"], self._columns, self._factors)
+        return observed(self._shared["obs"], *self.observation_layout)
 
     def _advance(self) -> None:
         """One control period of every shard: in one call on numba's threads, or where they are not

@@ -101,7 +101,7 @@ class EnvTask:
       vehicle, path: what runs where; ``path_data`` the path packed for compiled code.
       module: the vehicle's generated module (:func:`tflsim.kernels.source.generated`).
       period: control period, s. reward: :func:`tflsim.sim.rules.step_reward`'s (error weight,
-        effort weight, effort's input scale).
+        effort weight, error scale m, effort's input scale).
       time_limit: s. lookahead: (L,) m. curvature: (s, kappa) table, m and 1/m.
       observe_xi: transverse coordinates observed (their count, else 0). observe_state: the state too.
       info: each row of :attr:`EnvBatch.obs` carries the state twice and the output point after the
@@ -114,7 +114,7 @@ class EnvTask:
     path_data: PathData
     module: object
     period: float
-    reward: tuple[float, float, float]
+    reward: tuple[float, float, float, float]
     time_limit: float
     lookahead: np.ndarray
     curvature: tuple[np.ndarray, np.ndarray]

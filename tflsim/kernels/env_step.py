@@ -46,7 +46,7 @@ from tflsim.sim.rules import (
 
 #: Indices of ``config`` (float64): physics step (s), control period (s), input limit, reward
 #: weights (progress, error, effort), time limit (s).
-TIMESTEP, PERIOD, LIMIT, W_ERROR, W_EFFORT, U_SCALE, TIME_LIMIT_S = range(7)
+TIMESTEP, PERIOD, LIMIT, W_ERROR, W_EFFORT, E_SCALE, U_SCALE, TIME_LIMIT_S = range(8)
 #: Indices of ``flags`` (int64): actuation mode, physics steps a period, observe the transverse
 #: coordinates (their count, else 0), observe the state (1/0), write the info columns after the
 #: observation (1/0: a one-vehicle env's; a vector env has none); FINISH: the call finishes the
@@ -101,7 +101,7 @@ def score(i, path, lower, upper, config, u, steps, dist, at_end, progress, s_las
             c = FINISHED
         elif steps[i] * config[PERIOD] >= config[TIME_LIMIT_S] - 1e-9:
             c = TIME_LIMIT
-    reward[i] = step_reward(config[W_ERROR], config[W_EFFORT], dist[i], u[i], path.tube_radius, config[U_SCALE])
+    reward[i] = step_reward(config[W_ERROR], config[W_EFFORT], dist[i], u[i], config[E_SCALE], config[U_SCALE])
     code[i] = c
 
 

@@ -78,18 +78,18 @@ def divergence(finite, warned, slip, slip_limit):
     return RUNNING if finite else NOT_FINITE
 
 
-def step_reward(w_error, w_effort, e, u, tube, u_scale):
+def step_reward(w_error, w_effort, e, u, e_scale, u_scale):
     """An environment step's reward: 1, less ``w_error`` x the output point's distance ``|e|`` (m)
-    from the path as a fraction of the ``tube`` radius (m), less ``w_effort`` x ``(u / u_scale)^2``.
+    from the path over ``e_scale`` (m) and capped at 1, less ``w_effort`` x ``(u / u_scale)^2``.
 
-    The distance counts at most the tube (a step that leaves it, or diverges with a non-finite ``e``,
-    counts as at the tube). With ``w_effort`` 0, every step is worth 1 - w_error |e| / R in [1 -
-    w_error, 1]: an episode's return is its step count x (1 - w_error mean|e| / R), so among
-    episodes of the same length a higher return is a smaller mean error, and an episode that leaves
-    the tube early forgoes the rest of its steps (as if at the tube from there).
+    A distance beyond ``e_scale``, and a non-finite one (a divergence), counts as ``e_scale``. With
+    ``w_effort`` 0, every step is worth 1 - w_error min(|e|, E) / E in [1 - w_error, 1]: among
+    episodes of the same length, a higher return is a smaller mean error (where the error stays
+    within E), and an episode that leaves the tube early forgoes the rest of its steps, as if it
+    stayed beyond E.
     """
-    distance = abs(e) / tube
-    if not distance <= 1.0:  # beyond the tube, or NaN
+    distance = abs(e) / e_scale
+    if not distance <= 1.0:  # beyond the scale, or NaN
         distance = 1.0
     return 1.0 - w_error * distance - w_effort * (u / u_scale) * (u / u_scale)
 
