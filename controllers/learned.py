@@ -108,13 +108,16 @@ class LearnedPolicy(Controller):
         self._next_decision = -math.inf
         self._held = 0.0
         self._speed_factor = 1.0
+        #: The observation of the last decision (None before the first).
+        self.last_observation: np.ndarray | None = None
 
     def observe_speed(self, factor: float) -> None:
         """The observation's transverse coordinates at the measured speed, as in the env."""
         self._speed_factor = factor
 
     def observation(self, x: np.ndarray) -> np.ndarray:
-        """What the policy sees at the measured state ``x`` (n,): its env's observation (m,) float32."""
+        """What the policy sees at the measured state ``x`` (n,): its env's observation (m,) float32
+        (the next one's speed is measured from this one's output point)."""
         projection = self.project_output(self.vehicle.output(x))
         row = self._observer.row(np.asarray(x, dtype=float), projection, speed_factor=self._speed_factor)
         return observed(row, self._columns, self._factors)
@@ -122,7 +125,8 @@ class LearnedPolicy(Controller):
     def control(self, x: np.ndarray, t: float = 0.0) -> ControlOutput:
         """The policy's input at its decisions (every training control period), held in between."""
         if t >= self._next_decision - 1e-9:
-            action = self.actor(self.observation(x))
+            self.last_observation = self.observation(x)
+            action = self.actor(self.last_observation)
             self._held = applied_input(action, self.action_limit, self.action_limit)
             self._next_decision = t + self.period
         return self.saturate(self._held, False)

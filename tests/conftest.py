@@ -65,3 +65,10 @@ def require_module(module: str, extra: str) -> None:
 def casadi_installed() -> None:
     """The model predictive controller's CasADi (the extra ``mpc``)."""
     require_module("casadi", "mpc")
+
+
+@pytest.fixture
+def rl_installed() -> None:
+    """stable-baselines3 and torch (the extra ``rl``)."""
+    require_module("stable_baselines3", "rl")
+    require_module("torch", "rl")

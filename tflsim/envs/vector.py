@@ -115,13 +115,15 @@ class PathFollowingVectorEnv(VectorEnv):
             isinstance(max_episode_steps, int | np.integer) and not isinstance(max_episode_steps, bool)
         ):
             raise ValueError(f"max_episode_steps must be a whole number of steps or None, got {max_episode_steps!r}")
-        modes = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
-        if autoreset_mode not in modes and autoreset_mode not in [m.value for m in modes]:
+        modes = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+        modes.update({key: mode for mode in list(modes.values()) for key in (mode, mode.value)})
+        if not isinstance(autoreset_mode, str | AutoresetMode) or autoreset_mode not in modes:
             raise ValueError(
-                f"autoreset_mode must be one of {[m.value for m in modes]}, got {autoreset_mode!r} "
+                f"autoreset_mode must be 'next_step' or 'same_step' (or gymnasium's AutoresetMode), "
+                f"got {autoreset_mode!r} "
                 "(a disabled autoreset is not offered: a finished sub-environment would need a partial reset)"
             )
-        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.autoreset_mode = modes[autoreset_mode]
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         options = TaskOptions.from_keywords(task_options, owner="PathFollowingVectorEnv")
         task = resolve_task(vehicle, path, vehicle_params=vehicle_params, options=options)
