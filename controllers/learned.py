@@ -108,6 +108,7 @@ class LearnedPolicy(Controller):
         self._next_decision = -math.inf
         self._held = 0.0
         self._speed_factor = 1.0
+        self._last_decision: float | None = None
         #: The observation of the last decision (None before the first).
         self.last_observation: np.ndarray | None = None
 
@@ -115,17 +116,23 @@ class LearnedPolicy(Controller):
         """The observation's transverse coordinates at the measured speed, as in the env."""
         self._speed_factor = factor
 
-    def observation(self, x: np.ndarray) -> np.ndarray:
-        """What the policy sees at the measured state ``x`` (n,): its env's observation (m,) float32
-        (the next one's speed is measured from this one's output point)."""
+    def observation(self, x: np.ndarray, t: float) -> np.ndarray:
+        """What the policy sees at the measured state ``x`` (n,) at ``t`` (s): its env's observation
+        (m,) float32 (its speed is the output point's since the last decision over the time since)."""
         projection = self.project_output(self.vehicle.output(x))
-        row = self._observer.row(np.asarray(x, dtype=float), projection, speed_factor=self._speed_factor)
+        elapsed = None if self._last_decision is None else t - self._last_decision
+        self._last_decision = t
+        row = self._observer.row(
+            np.asarray(x, dtype=float), projection, speed_factor=self._speed_factor, elapsed=elapsed
+        )
         return observed(row, self._columns, self._factors)
 
     def control(self, x: np.ndarray, t: float = 0.0) -> ControlOutput:
-        """The policy's input at its decisions (every training control period), held in between."""
+        """The policy's input at its decisions, held in between: a decision at the first control
+        step at least one training control period after the last (every one where the simulator's
+        period divides the training period)."""
         if t >= self._next_decision - 1e-9:
-            self.last_observation = self.observation(x)
+            self.last_observation = self.observation(x, t)
             action = self.actor(self.last_observation)
             self._held = applied_input(action, self.action_limit, self.action_limit)
             self._next_decision = t + self.period

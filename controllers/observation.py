@@ -134,12 +134,16 @@ class Observer:
         if self.transverse is not None:
             self.transverse.reset()
 
-    def row(self, x: np.ndarray, projection: Projection, *, speed_factor: float = 1.0) -> np.ndarray:
+    def row(
+        self, x: np.ndarray, projection: Projection, *, speed_factor: float = 1.0, elapsed: float | None = None
+    ) -> np.ndarray:
         """The full row (:func:`observation_layout`'s) of the measured state ``x`` (n,) whose output
-        point projects to ``projection``; ``speed_factor``: the speed as measured over nominal.
+        point projects to ``projection``; ``speed_factor``: the speed as measured over nominal;
+        ``elapsed``: s since the last call (``None``: the period).
 
-        The speed is the output point's motion over the last period (the model's own velocity would
-        assume the nominal speed, e.g. during a stall); at the first call of an episode, the model's."""
+        The speed is the output point's motion since the last call over ``elapsed`` (the model's
+        own velocity would assume the nominal speed, e.g. during a stall); at the first call of an
+        episode, the model's."""
         y = self.vehicle.output(x)
         velocity = self.vehicle.output_velocity(x)
         ahead = projection.s + self.lookahead
@@ -148,7 +152,10 @@ class Observer:
         tx, ty = projection.tangent
         heading_error = math.atan2(tx * velocity[1] - ty * velocity[0], tx * velocity[0] + ty * velocity[1])
         previous = self._previous_output
-        speed = float(np.hypot(*velocity)) if previous is None else float(np.hypot(*(y - previous))) / self.period
+        if previous is None:
+            speed = float(np.hypot(*velocity))
+        else:
+            speed = float(np.hypot(*(y - previous))) / (self.period if elapsed is None else elapsed)
         self._previous_output = y
         parts = [[projection.distance, heading_error, speed], curvatures]
         if self.transverse is not None:

@@ -132,7 +132,9 @@ def test_same_step_autoreset_puts_the_last_observation_in_the_info():
 def test_the_vector_env_takes_the_registered_episode_length():
     envs = gym.make_vec("tflsim/Car-v0", num_envs=2, vectorization_mode="vector_entry_point")
     assert envs.max_episode_steps == 3000 and envs.task.time_limit == pytest.approx(30.0)
-    with pytest.raises(ValueError, match="autoreset_mode must be one of"):
+    unlimited = gym.make_vec("tflsim/Car-v0", num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=-1)
+    assert unlimited.max_episode_steps is None and unlimited.task.time_limit == pytest.approx(1.5 * 2887.35 / 50, 1e-4)
+    with pytest.raises(ValueError, match="autoreset_mode must be 'next_step' or 'same_step'"):
         gym.make_vec("tflsim/Car-v0", num_envs=2, vectorization_mode="vector_entry_point", autoreset_mode="never")
 
 
@@ -182,6 +184,10 @@ def test_a_learned_controller_holds_its_input_between_its_decisions(tmp_path):
     result = simulate(vehicle, path, controller, options=SimulationOptions(duration=0.2, control_period=0.002))
     inputs = result.inputs[~np.isnan(result.inputs)]
     assert len(inputs) == 100 and np.all(inputs.reshape(-1, 5) == inputs[::5, None])  # a decision per 10 ms
+    for period in (0.003, 0.02):  # decisions every 12 and 20 ms: the speed observed is still the speed
+        controller = make_controller("ppo", vehicle, path, policy=str(file))
+        simulate(vehicle, path, controller, options=SimulationOptions(duration=0.2, control_period=period))
+        assert controller.last_observation[2] == pytest.approx(50.0, rel=1e-3)
 
 
 @pytest.mark.usefixtures("rl_installed")
@@ -219,3 +225,16 @@ def test_every_vehicle_has_a_shipped_policy_that_runs(algorithm):
         result = simulate(vehicle, path, make_controller(algorithm, vehicle, path),
                           options=SimulationOptions(duration=1.0))  # fmt: skip
         assert result.reason != "singular" and np.isfinite(result.errors).all()
+
+
+@pytest.mark.usefixtures("rl_installed")
+def test_tflsim_run_and_bench_take_the_learned_controllers(tmp_path, capsys):
+    from tflsim.bench.matrix import default_matrix
+    from tflsim.cli import main
+
+    out = tmp_path / "ppo.rrd"
+    assert main(["run", "car", "indy", "--controller", "ppo", "--duration", "0.5", "--out", str(out)]) == 0
+    assert "e_rms" in capsys.readouterr().out and out.is_file()
+    cases = default_matrix(scenarios=["none"], seeds=[0])
+    for name in ("ppo", "sac"):
+        assert {c.vehicle for c in cases if c.controller == name} == set(shipped_vehicles(name))

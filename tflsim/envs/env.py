@@ -37,39 +37,53 @@ from tflsim.sim.scenarios import get_scenario
 
 
 class PathFollowingEnv(gym.Env):
-    """A vehicle of the thesis following a path; the action is the vehicle's input ``u``.
+    """A vehicle of the thesis following a path; the action sets the vehicle's input ``u``.
 
     ## Action space
 
-    ``Box(-u_max, u_max, (1,), float64)``: the input of the vehicle (``vehicle.spec.input``):
-    yaw rate (unicycle, trailer; rad/s), steering rate (car; rad/s), yaw torque (hovercraft; N m).
+    ``Box(-1, 1, (1,), float32)``: ``u = a x action_limit`` (beyond +-1 clipped), the input of the
+    vehicle (``vehicle.spec.input``): yaw rate (unicycle, trailer; rad/s), steering rate (car;
+    rad/s), yaw torque (hovercraft; N m). ``action_limit`` defaults to the vehicle's input limit
+    ``u_max``, the one every controller of the comparison has. With ``normalize_action=False``:
+    ``Box(-u_max, u_max, (1,), float64)``, the input itself, applied exactly as given.
 
     ## Observation space
 
-    ``Box(-inf, inf, (3 + K + r [+ n],), float64)``, from the state as measured (with any noise):
+    ``Box(-B, B, (2 + K + r [+ n],), float32)``, B the largest float32 (a NaN of a diverging step
+    is 0), from the state as measured (with any noise); each component in its unit, or with
+    ``normalize_observation=True`` divided by its scale:
 
-    ======  ==============================================================  ======
-    index   observation                                                     unit
-    ======  ==============================================================  ======
-    0       signed cross-track error of the output point (left +)           m
-    1       heading error: direction of the output point's motion minus     rad
+    ======  ==============================================================  ======  ==============
+    index   observation                                                     unit    scale
+    ======  ==============================================================  ======  ==============
+    0       signed cross-track error of the output point (left +)           m       tube radius R
+    1       heading error: direction of the output point's motion minus     rad     pi
             the path's tangent at its closest point, in (-pi, pi]
-    2       speed of the output point over the last control period          m/s
+    2       speed of the output point over the last control period          m/s     nominal V
             (at reset: the model's at nominal speed)
-    3..     path curvature at the K look-ahead distances ahead of the       1/m
-            closest point (``lookahead``, m; clamped to an open path's end;
-            interpolated from a table every 0.5 m or finer)
-    ..      transverse coordinates xi_1..xi_r = (alpha, L_f alpha, ...)      m, m/s,
-            of the TFL law (alpha: signed distance; the trailer's r = 3      m/s^2
-            is Remark 4.4.2's approximation), at the measured speed
-            where the scenario measures it
-    ..      the raw state x (only with ``include_state=True``)              per state
-    ======  ==============================================================  ======
+    3..     path curvature at the K look-ahead distances ahead of the       1/m     the path's
+            closest point (``lookahead``, m; default 0, 1, 2, 4 s at V;             largest |kappa|
+            clamped to an open path's end; interpolated every 0.5 m)
+    ..      transverse coordinates xi_2..xi_r = (L_f alpha, ...) of the      m/s,    R (V/R)^(k-1)
+            TFL law (alpha, the signed distance xi_1, is index 0; the        m/s^2
+            trailer's r = 3 is Remark 4.4.2's approximation), at the
+            measured speed where the scenario measures it
+    ..      the raw state x (only with ``include_state=True``)              per     1
+                                                                            state
+    ======  ==============================================================  ======  ==============
+
+    :attr:`observation_layout` gives the columns of the full row and their factors
+    (:func:`controllers.observation.observation_layout`).
 
     ## Rewards
 
-    Per step of ``control_period`` dt: ``progress_weight * ds - (error_weight * e^2 +
-    effort_weight * u^2) * dt``, ds the arc length gained (m), e the cross-track error (m).
+    Per step: ``1 - error_weight * min(|e|, E) / E - effort_weight * (u / action_limit)^2``, e the
+    cross-track error (m), E ``error_scale`` (default a tenth of the path's tube radius R, where a
+    run fails), weights 1 and 0 by default (:func:`tflsim.sim.rules.step_reward`). So a step is
+    worth at most 1 and an episode of the registered 3,000 steps at most 3,000; among episodes
+    that stay within E of the path, the return is 3,000 x (1 - mean |e| / E), and an episode that
+    leaves the tube forgoes its remaining steps. Ordering policies by return orders them by their
+    tracking error (tested against e_rms: TFL, a detuned TFL, pure pursuit, a random policy).
 
     ## Starting state
 
@@ -102,12 +116,15 @@ class PathFollowingEnv(gym.Env):
     ## Episode end
 
     Terminated: the output point leaves the path's tube, the state leaves its valid set
-    (singular), or the simulation diverges. Truncated: the end of an open path, or
-    ``time_limit`` s (default 1.5 x the path's length at the vehicle's speed).
+    (singular), or the simulation diverges. Truncated: the registered ``max_episode_steps``
+    (3,000 steps, 30 s at the default period, :data:`tflsim.envs.defaults.EPISODE_STEPS`; its info
+    ``reason`` stays ""), the end of an open path, or ``time_limit`` s (default 1.5 x the path's
+    length at the vehicle's speed). Long-horizon evaluation: ``gymnasium.make(id,
+    max_episode_steps=-1)`` (the env's own ``time_limit`` alone).
 
     Args:
       vehicle: a registered vehicle name. vehicle_params: its parameters (SI).
-      path: a path spec or a :class:`paths.Path`; default per vehicle (:data:`tflsim.envs.task.DEFAULT_PATHS`).
+      path: a path spec or a :class:`paths.Path`; default per vehicle (:data:`tflsim.envs.defaults.DEFAULT_PATHS`).
       backend: ``"mujoco"`` or ``"ode"``.
       scenario: disturbances (``tflsim.sim.scenarios.get_scenario`` spec).
       include_state, include_transverse: observation parts.
@@ -118,8 +135,9 @@ class PathFollowingEnv(gym.Env):
         applies (the mujoco backend, no scenario, a path with compiled geometry).
       task_options: the task's keywords, as :class:`tflsim.envs.task.TaskOptions` lists them
         (``control_period``, ``physics``, ``time_limit``, ``offset_range``, ``heading_range``,
-        ``random_start``, ``progress_weight``, ``error_weight``, ``effort_weight``, ``lookahead``),
-        the same for the vector env; :attr:`task` holds them resolved for the vehicle and path.
+        ``random_start``, ``error_weight``, ``effort_weight``, ``error_scale``, ``lookahead``,
+        ``normalize_action``, ``action_limit``, ``normalize_observation``), the same for the vector
+        env; :attr:`task` holds them resolved for the vehicle and path.
 
     Raises:
       TypeError: an unknown keyword (named, with the valid ones).
@@ -297,8 +315,10 @@ class PathFollowingEnv(gym.Env):
             if not reason and self.rollout.t >= self.task.time_limit - 1e-9:
                 reason = rules.EPISODE_REASONS[rules.TIME_LIMIT]
             truncated = bool(reason)
-        reward = rules.step_reward(*self._reward_weights, self.rollout.projection.distance, u, *self._reward_scales)
-        self._measured = self.rollout.measured_state() if not (terminated and "diverged" in reason) else self.rollout.x
+        diverged = terminated and "diverged" in reason  # counts as at the error scale
+        e = math.nan if diverged else self.rollout.projection.distance
+        reward = rules.step_reward(*self._reward_weights, e, u, *self._reward_scales)
+        self._measured = self.rollout.measured_state() if not diverged else self.rollout.x
         if terminated or truncated:
             self._ended = True
             self.rollout.record(math.nan)

@@ -93,6 +93,7 @@ class BatchedVecEnv(VecEnv):
         final = infos.get("final_obs")
         final_info = _split(infos["final_info"], self.num_envs) if "final_info" in infos else None
         for i in np.flatnonzero(dones):
+            self.reset_infos[i] = split[i]  # the new episode's, as SB3's DummyVecEnv keeps it
             split[i] = {**final_info[i], "terminal_observation": final[i]}
             split[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         return observations, rewards.astype(np.float32), dones, split

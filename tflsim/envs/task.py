@@ -32,7 +32,7 @@ class TaskOptions:
       physics: MuJoCo options (the vector env always uses the fleet's joint servos).
       time_limit: s after which an episode is truncated; ``None``: 1.5 x the path's length at
         the vehicle's nominal path speed. The registered ``max_episode_steps``
-        (:data:`tflsim.envs.defaults.EPISODE_STEPS`) ends a learner's episodes sooner.
+        (:data:`tflsim.envs.defaults.EPISODE_STEPS`) ends an episode at that step count if sooner.
       offset_range: a random start's sideways offset is drawn from ``U(-a, a)`` m,
         ``a = min(offset_range, tube radius / 2)``.
       heading_range: a random start's heading offset is drawn from ``U(-h, h)`` rad.

@@ -79,7 +79,7 @@ class PathFollowingVectorEnv(VectorEnv):
 
     ``max_episode_steps``: steps after which a sub-environment's episode is truncated (what
     ``gymnasium.make_vec`` passes from the registry, :data:`tflsim.envs.defaults.EPISODE_STEPS`);
-    ``None``: the task's ``time_limit`` alone. ``autoreset_mode``: ``"next_step"`` (default) or
+    ``None`` or -1: the task's ``time_limit`` alone. ``autoreset_mode``: ``"next_step"`` (default) or
     ``"same_step"`` (gymnasium's :class:`~gymnasium.vector.AutoresetMode` or its value), declared
     in :attr:`metadata`.
 
@@ -111,6 +111,8 @@ class PathFollowingVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
         if not (isinstance(threads, int) and threads >= 1):
             raise ValueError(f"threads must be a whole number >= 1, got {threads!r}")
+        if max_episode_steps == -1:  # gymnasium's "no step limit"
+            max_episode_steps = None
         if max_episode_steps is not None and not (
             isinstance(max_episode_steps, int | np.integer) and not isinstance(max_episode_steps, bool)
         ):

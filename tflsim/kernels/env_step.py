@@ -44,8 +44,8 @@ from tflsim.sim.rules import (
     step_reward,
 )
 
-#: Indices of ``config`` (float64): physics step (s), control period (s), input limit, reward
-#: weights (progress, error, effort), time limit (s).
+#: Indices of ``config`` (float64): physics step (s), control period (s), input limit, the reward's
+#: error weight, effort weight, error scale (m) and effort's input scale, time limit (s).
 TIMESTEP, PERIOD, LIMIT, W_ERROR, W_EFFORT, E_SCALE, U_SCALE, TIME_LIMIT_S = range(8)
 #: Indices of ``flags`` (int64): actuation mode, physics steps a period, observe the transverse
 #: coordinates (their count, else 0), observe the state (1/0), write the info columns after the
@@ -101,7 +101,8 @@ def score(i, path, lower, upper, config, u, steps, dist, at_end, progress, s_las
             c = FINISHED
         elif steps[i] * config[PERIOD] >= config[TIME_LIMIT_S] - 1e-9:
             c = TIME_LIMIT
-    reward[i] = step_reward(config[W_ERROR], config[W_EFFORT], dist[i], u[i], config[E_SCALE], config[U_SCALE])
+    e = math.nan if diverged else dist[i]  # a diverged step counts as at the error scale
+    reward[i] = step_reward(config[W_ERROR], config[W_EFFORT], e, u[i], config[E_SCALE], config[U_SCALE])
     code[i] = c
 
 
