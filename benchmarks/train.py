@@ -2,7 +2,9 @@
 baselines on fixed seeds. Needs ``pip install -e '.[rl]'`` (and ``'.[mpc]'`` for the MPC rows).
 
 For each vehicle and algorithm: trains on ``tflsim/<Vehicle>-v0`` with its defaults and normalised
-observations, through the batched vector env (:class:`tflsim.envs.sb3.BatchedVecEnv`), logging the
+observations, through the batched vector env (:class:`tflsim.envs.sb3.BatchedVecEnv`; its vehicles
+are a fleet's, on joint servos, against the single env's site servos: within the conformance
+benchmark's slip of each other), logging the
 learning curve (mean return and length of the last 20 episodes, every rollout); saves the policy as
 ``<out>/<algorithm>-<vehicle>.zip`` with its description ``.json`` (what the controller needs to act
 as in training, the command and commit that made it, the budget). Then evaluates every applicable
@@ -19,6 +21,7 @@ Writes the learning curves (``<curves>.csv`` and ``.png``) and the tables (``--r
 from __future__ import annotations
 
 import argparse
+import functools
 import platform
 import subprocess
 import sys
@@ -107,6 +110,7 @@ def train(vehicle: str, algorithm: str, *, steps: int, seed: int, envs: int, out
             "vehicle": vehicle,
             "env_id": env_id(vehicle),
             "env_options": TRAINING_OPTIONS,
+            "physics": "the vector env's fleet (joint servos)",
             "path": task.path.name,
             "control_period": task.options.control_period,
             "lookahead": task.lookahead.tolist(),
@@ -129,7 +133,9 @@ def train(vehicle: str, algorithm: str, *, steps: int, seed: int, envs: int, out
     return curve.rows, wall
 
 
+@functools.cache
 def _commit() -> str:
+    """The commit of the tree this process runs (read once, at its first call: at the start)."""
     try:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                               check=True).stdout.strip()  # fmt: skip
@@ -204,6 +210,7 @@ def main() -> None:
     parser.add_argument("--report", type=Path, default=None, help="write the tables here (Markdown)")
     parser.add_argument("--evaluate-only", action="store_true")
     args = parser.parse_args()
+    _commit()  # the tree this process runs, before any later commit moves HEAD
     vehicles = args.vehicles.split(",")
     algorithms = args.algorithms.split(",")
     lines = [f"Machine: {machine()}; stable-baselines3 and torch on the CPU, one thread. Commit {_commit()}.", ""]
