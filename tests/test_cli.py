@@ -98,9 +98,9 @@ def test_list_controllers(capsys):
     code, out, _ = run(capsys, "list", "controllers", "--json")
     assert code == 0
     rows = json.loads(out)
-    assert [r["name"] for r in rows] == ["tfl", "pure-pursuit", "stanley", "lqr", "tracking", "mpc"]
-    assert [r["tfl"] for r in rows] == [True, False, False, False, False, False]
-    assert [r["extra"] for r in rows] == [None, None, None, None, None, "mpc"]
+    assert [r["name"] for r in rows] == ["tfl", "pure-pursuit", "stanley", "lqr", "tracking", "mpc", "ppo", "sac"]
+    assert [r["tfl"] for r in rows] == [True, False, False, False, False, False, False, False]
+    assert [r["extra"] for r in rows] == [None, None, None, None, None, "mpc", "rl", "rl"]
 
 
 def test_list_paths(capsys):
