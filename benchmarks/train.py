@@ -101,8 +101,7 @@ def train(vehicle: str, algorithm: str, *, steps: int, seed: int, envs: int, out
     task = base.task
     file = out / f"{algorithm}-{vehicle}.zip"
     out.mkdir(parents=True, exist_ok=True)
-    with atomic_output(file) as temporary:
-        model.policy.save(str(temporary))
+    save_policy(model.policy, file)
     write_json_atomic(
         file.with_suffix(".json"),
         {
@@ -131,6 +130,16 @@ def train(vehicle: str, algorithm: str, *, steps: int, seed: int, envs: int, out
         },
     )
     return curve.rows, wall
+
+
+def save_policy(policy, file: Path) -> None:
+    """Save an SB3 policy to ``file`` atomically, loadable under other numpy releases: its spaces'
+    random generators are dropped first (a generator pickled by numpy 2 does not load in numpy 1.26;
+    a space makes a new one when it is sampled)."""
+    for space in (policy.observation_space, policy.action_space):
+        space._np_random = None  # gymnasium's lazily made generator (Space.np_random)
+    with atomic_output(file) as temporary:
+        policy.save(str(temporary))
 
 
 @functools.cache

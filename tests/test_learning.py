@@ -217,8 +217,14 @@ def test_without_stable_baselines3_the_names_say_which_extra(monkeypatch):
 @pytest.mark.parametrize("algorithm", ["ppo", "sac"])
 def test_every_vehicle_has_a_shipped_policy_that_runs(algorithm):
     assert shipped_vehicles(algorithm) == ("car", "hovercraft", "trailer", "unicycle")
+    import torch
+
     for vehicle_name in shipped_vehicles(algorithm):
-        description = json.loads(shipped_policy(algorithm, vehicle_name).with_suffix(".json").read_text())
+        file = shipped_policy(algorithm, vehicle_name)
+        # No pickled random generator: numpy 2's does not load in numpy 1.26 (the lowest admitted).
+        saved = torch.load(file, weights_only=False)["data"]
+        assert saved["observation_space"]._np_random is None and saved["action_space"]._np_random is None
+        description = json.loads(file.with_suffix(".json").read_text())
         assert description["command"].startswith("python benchmarks/train.py") and description["commit"]
         vehicle = get_vehicle(vehicle_name)
         path = get_path({"unicycle": "circle:radius=5", "car": "indy"}.get(vehicle_name, "circle:radius=60"))
