@@ -201,13 +201,10 @@ class Actor:
 
 
 def _load_policy(policy_class: tuple[str, str], file: FilePath) -> Any:
-    """The stable-baselines3 policy saved in ``file`` (on the CPU, one thread: a decision is one
-    small forward pass)."""
+    """The stable-baselines3 policy saved in ``file``, on the CPU (torch's settings are left as they
+    are: decisions run in numpy, :class:`Actor`)."""
     import importlib
 
-    import torch
-
-    torch.set_num_threads(1)
     module, name = policy_class
     cls = getattr(importlib.import_module(f"stable_baselines3.{module}"), name)
     policy = cls.load(str(file), device="cpu")
