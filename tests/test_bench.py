@@ -148,6 +148,21 @@ def test_a_dying_worker_fails_only_its_own_row():
     assert "worker process died" in run.rows[3]["reason"] and run.crashed
 
 
+def test_a_controller_registered_inside_a_function_is_refused_for_workers_by_name():
+    """Workers are new processes: a class they cannot import by name cannot reach them."""
+
+    class Local(Raising):
+        name = "local"
+
+    register_controller(Local)
+    try:
+        with pytest.raises(ValueError, match=r"controller 'local' .*Local.*top level of a module.*workers=1"):
+            run_matrix([small(controller="local")], workers=2)
+        assert "RuntimeError: boom" in run_matrix([small(controller="local")], workers=1).rows[0]["reason"]
+    finally:
+        CONTROLLERS.pop("local")
+
+
 def test_weak_servos_on_the_ode_backend_is_refused():
     row = run_case(small(scenario="weak-servos"))
     assert row["status"] == "failed" and "ode backend has none" in row["reason"]

@@ -244,3 +244,34 @@ def test_tflsim_run_and_bench_take_the_learned_controllers(tmp_path, capsys):
     cases = default_matrix(scenarios=["none"], seeds=[0])
     for name in ("ppo", "sac"):
         assert {c.vehicle for c in cases if c.controller == name} == set(shipped_vehicles(name))
+
+
+_TRAIN_THEN_BENCH = """
+import torch
+
+from tflsim.bench.matrix import Case, run_matrix
+
+
+def main():
+    torch.set_num_threads(2)
+    torch.triu(torch.randn(2048, 2048))  # torch's OpenMP team now exists in this process
+    cases = [Case("car", "indy", "ppo", seed=seed, duration=0.05) for seed in (0, 1)]
+    print(" ".join(row["status"] for row in run_matrix(cases, workers=2).rows))
+
+
+if __name__ == "__main__":
+    main()
+"""
+
+
+@pytest.mark.usefixtures("rl_installed")
+def test_bench_workers_build_learned_policies_after_the_caller_used_torch_threads(tmp_path):
+    """A bench worker forked from a process whose torch OpenMP team had run waited forever in
+    torch's QR while building a learned policy (a training, then a bench, in one process)."""
+    import subprocess
+
+    script = tmp_path / "train_then_bench.py"
+    script.write_text(_TRAIN_THEN_BENCH)
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["ok", "ok"], done.stderr[-2000:]

@@ -15,7 +15,9 @@ import dataclasses
 import functools
 import hashlib
 import json
+import multiprocessing
 import os
+import pickle
 import signal
 import time
 import traceback
@@ -280,6 +282,11 @@ def run_matrix(
 ) -> BenchRun:
     """Run ``cases`` in ``workers`` processes (1: in this process); Ctrl-C keeps the finished rows.
 
+    Worker processes start from a fork server, not as forks of the caller (see
+    :func:`_worker_context`), and import the caller's main module as multiprocessing's
+    ``spawn`` does: a script that calls this with ``workers > 1`` puts the call under
+    ``if __name__ == "__main__":``.
+
     Args:
       on_row: called with (rows done, total) after each row.
       on_result: called with (case index, row) as each row finishes, in this process (e.g. to
@@ -330,8 +337,9 @@ def _run_ray(
     if started:
         options = {"address": address} if address else {"num_cpus": workers}
         ray.init(include_dashboard=False, log_to_driver=False, **options)
-    remote = ray.remote(run_case)
-    refs = {remote.remote(case): i for i, case in enumerate(cases)}
+    remote = ray.remote(_run_case_with)
+    controllers = ray.put(_controllers_for_workers())
+    refs = {remote.remote(case, controllers): i for i, case in enumerate(cases)}
     pending = list(refs)
     try:
         while pending:
@@ -360,7 +368,12 @@ def _run_pool(
 
     batches = [indices] if workers > 1 else [[i] for i in indices]
     for position, batch in enumerate(batches):
-        pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_signals)
+        pool = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=_worker_context(),
+            initializer=_start_worker,
+            initargs=(_controllers_for_workers(),),
+        )
         pending: dict[Future, int] = {pool.submit(_run_case_in_worker, cases[i]): i for i in batch}
         try:
             while pending:
@@ -388,6 +401,20 @@ def _run_pool(
     return []
 
 
+def _worker_context() -> multiprocessing.context.BaseContext:
+    """Workers fork from a server process that has imported this module and run nothing else,
+    never from the caller: a fork of a process whose threads are running or have run (torch's
+    or numba's GNU OpenMP team after a training, rerun's stream) can deadlock in the child the
+    first time it uses them (a bench worker building a learned policy waited forever in
+    torch's QR). Where there is no fork server (not POSIX), each worker is a fresh interpreter.
+    """
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([__name__])  # each worker starts with the imports done
+    return context
+
+
 def _stop_workers(pool: ProcessPoolExecutor, *, grace: float = 5.0) -> None:
     """Stop the workers now rather than wait for their runs to finish: SIGTERM ends a run as an
     interrupt (its cleanup runs: no temporary file is left), SIGKILL whoever is still there."""
@@ -403,7 +430,7 @@ def _stop_workers(pool: ProcessPoolExecutor, *, grace: float = 5.0) -> None:
             process.join()
 
 
-_running_case = False  # in a worker: whether a case is running (see _worker_signals)
+_running_case = False  # in a worker: whether a case is running (see _start_worker)
 
 
 def _run_case_in_worker(case: Case) -> dict[str, object]:
@@ -413,6 +440,34 @@ def _run_case_in_worker(case: Case) -> dict[str, object]:
         return run_case(case)
     finally:
         _running_case = False
+
+
+def _controllers_for_workers() -> dict[str, type]:
+    """The caller's controller registry, as sent to each worker (which imports only the built-in
+    one): controllers registered at run time run there too."""
+    registry = dict(CONTROLLERS)
+    for name, cls in registry.items():
+        try:
+            pickle.dumps(cls)
+        except (pickle.PicklingError, AttributeError, TypeError) as error:
+            raise ValueError(
+                f"controller {name!r} ({cls.__qualname__}) cannot be sent to the worker processes ({error}): "
+                "define its class at the top level of a module, or run the matrix with workers=1"
+            ) from None
+    return registry
+
+
+def _run_case_with(case: Case, controllers: dict[str, type]) -> dict[str, object]:
+    """:func:`run_case` in a process that has the caller's controller registry."""
+    CONTROLLERS.update(controllers)
+    return run_case(case)
+
+
+def _start_worker(controllers: dict[str, type]) -> None:
+    """In a new worker: the caller's controllers (see :func:`_controllers_for_workers`), then the
+    signals (see :func:`_worker_signals`)."""
+    CONTROLLERS.update(controllers)
+    _worker_signals()
 
 
 def _worker_signals() -> None:
