@@ -58,6 +58,26 @@ def test_help_and_list_import_no_heavy_library(argv):
     assert sorted(imported_by(*argv) & {*HEAVY, "mujoco", "rerun", "numpy"}) == []
 
 
+_IMPORT_ORDERS = {
+    "tflsim first": """
+import importlib.util, sys
+import tflsim
+assert not {"gymnasium", "numpy"} & set(sys.modules), "import tflsim imported gymnasium or numpy"
+assert importlib.util.find_spec("gymnasium") is not None  # a check for gymnasium: not its import
+import gymnasium
+""",
+    "gymnasium first": "import gymnasium, tflsim",
+    "a gymnasium submodule first": "import tflsim, gymnasium.spaces, gymnasium",
+}
+
+
+@pytest.mark.parametrize("order", list(_IMPORT_ORDERS))
+def test_import_tflsim_imports_no_gymnasium_yet_the_ids_are_registered_in_any_order(order):
+    check = "\nassert gymnasium.spec('tflsim/Car-v0').max_episode_steps == 3000, 'not registered'\n"
+    done = subprocess.run([sys.executable, "-c", _IMPORT_ORDERS[order] + check], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
 def test_the_vehicle_model_command_imports_no_heavy_library(tmp_path):
     assert sorted(imported_by("model", "car", "--out", str(tmp_path / "car.xml")) & {*HEAVY, "rerun"}) == []
 

@@ -1,5 +1,5 @@
 """Each vehicle's defaults for the environments, in a module that imports nothing heavy (the ids are
-registered from it at ``import tflsim``).
+registered from it once both tflsim and gymnasium are imported, in either order).
 
 A vehicle missing from a table takes the fallback its user names: the vehicle's analysis path,
 :data:`FALLBACK_EPISODE_STEPS`.
