@@ -31,13 +31,23 @@ HEAVY = ("sympy", "scipy", "numba", "gymnasium")
 
 def imported_by(*argv: str, cache: Path | None = None, cwd: Path | None = None) -> set[str]:
     """The top-level packages the ``tflsim`` console script imports for ``argv`` (it must succeed)."""
+    return {name.split(".")[0] for name in modules_imported_by(*argv, cache=cache, cwd=cwd)}
+
+
+def _without_mujoco_gl() -> dict[str, str]:
+    """This process's environment without MUJOCO_GL and PYOPENGL_PLATFORM: as a user's shell."""
+    return {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+
+
+def modules_imported_by(*argv: str, cache: Path | None = None, cwd: Path | None = None) -> set[str]:
+    """Every module the ``tflsim`` console script imports for ``argv`` (it must succeed)."""
     script = Path(sysconfig.get_path("scripts")) / "tflsim"
     if not script.exists():
         message = f"the tflsim console script is not installed beside this Python ({script})"
         if os.environ.get("CI"):
             pytest.fail(message)
         pytest.skip(message)
-    env = dict(os.environ)
+    env = _without_mujoco_gl()  # the tests' own choice (conftest) would hide the console script's
     if cache is not None:
         env["TFLSIM_CACHE_DIR"] = str(cache)
     done = subprocess.run(
@@ -50,7 +60,7 @@ def imported_by(*argv: str, cache: Path | None = None, cwd: Path | None = None) 
     )
     assert done.returncode == 0, done.stderr[-2000:]
     names = [line.rsplit("|", 1)[1].strip() for line in done.stderr.splitlines() if line.startswith("import time:")]
-    return {name.split(".")[0] for name in names[1:]}  # the first line is the header
+    return set(names[1:])  # the first line is the header
 
 
 @pytest.mark.parametrize("argv", [["--help"], ["list"], ["list", "--json"], ["--version"]])
@@ -96,6 +106,27 @@ def test_a_second_run_derives_nothing_and_a_run_without_recording_imports_no_rer
     assert {"sympy", "scipy"} <= first
     second = imported_by(*argv, cache=tmp_path)
     assert sorted(second & {*HEAVY, "rerun"}) == []
+
+
+def test_a_compiled_run_loads_neither_an_opengl_backend_nor_scipy_linalg():
+    """The console script disables MuJoCo's OpenGL backend and numba's BLAS probe (scipy.linalg)
+    for its own process; the numbers are those of the same run in a process that has both."""
+    argv = ("run", "car", "indy", "--duration", "5", "--out", "")  # long enough for the compiled loop
+    modules_imported_by(*argv)  # compiles the loop, or loads it from the cache
+    modules = modules_imported_by(*argv)
+    assert "numba" in modules and "mujoco" in modules  # the compiled loop on MuJoCo ran
+    assert sorted(m for m in modules if m.split(".")[0] in ("OpenGL", "sympy") or m == "scipy.linalg") == []
+    script = Path(sysconfig.get_path("scripts")) / "tflsim"
+    console = subprocess.run([script, *argv], capture_output=True, text=True, timeout=600, env=_without_mujoco_gl())
+    plain = subprocess.run(
+        [sys.executable, "-c", f"import sys; from tflsim.cli import main; sys.exit(main({list(argv)!r}))"],
+        capture_output=True, text=True, timeout=600, env={**os.environ, "MUJOCO_GL": "osmesa"},
+    )  # fmt: skip
+    assert console.returncode == plain.returncode == 0, console.stderr + plain.stderr
+    drop = ("steps_per_s",)  # wall clock
+    assert [ln for ln in console.stdout.splitlines() if not ln.strip().startswith(drop)] == [
+        ln for ln in plain.stdout.splitlines() if not ln.strip().startswith(drop)
+    ]
 
 
 @pytest.mark.parametrize("name", list(VEHICLES))

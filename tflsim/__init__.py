@@ -7,6 +7,7 @@ recording, environments, CLI).
 
 import os
 import sys
+from collections.abc import Callable
 
 __version__ = "0.1.0"
 
@@ -20,9 +21,6 @@ def _headless_gl_default() -> None:
 
     os.environ["MUJOCO_GL"] = "osmesa" if ctypes.util.find_library("OSMesa") else "egl"
     os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
-
-
-_headless_gl_default()
 
 
 def _register_envs() -> None:
@@ -65,41 +63,24 @@ def _quiet_until_main() -> None:
             signal.signal(getattr(signal, name), stop)
 
 
-class _RegisterEnvsWhenGymnasiumLoads:
-    """A meta path finder that registers the envs as soon as gymnasium's own import finishes,
-    so ``import tflsim`` does not import gymnasium (a user of the simulator alone never pays for
-    it) and ``gymnasium.make("tflsim/Car-v0")`` works whichever of the two was imported first."""
-
-    @classmethod
-    def find_spec(cls, fullname: str, path: object = None, target: object = None) -> object:
-        if fullname != "gymnasium":
-            return None
-        for finder in sys.meta_path:  # the search import would make without this finder
-            find = getattr(finder, "find_spec", None) if finder is not cls else None
-            spec = find(fullname, path, target) if find else None
-            if spec is not None:
-                break
-        else:
-            return None
-        if spec.loader is not None and hasattr(spec.loader, "exec_module"):
-            exec_module = spec.loader.exec_module  # this spec's own loader (a new one per search)
-
-            def exec_then_register(module: object) -> None:
-                exec_module(module)
-                if cls in sys.meta_path:
-                    sys.meta_path.remove(cls)
-                _register_envs()
-
-            spec.loader.exec_module = exec_then_register
-        return spec
+def _then_register_envs(load: Callable[[], None]) -> None:
+    load()
+    _register_envs()
 
 
 if _started_by_the_command_line():
     _quiet_until_main()
-elif "gymnasium" in sys.modules:
-    _register_envs()
 else:
-    sys.meta_path.insert(0, _RegisterEnvsWhenGymnasiumLoads)
+    _headless_gl_default()
+    # The ids are registered as soon as gymnasium's own import finishes: ``import tflsim`` does
+    # not import gymnasium (a user of the simulator alone never pays for it), and
+    # ``gymnasium.make("tflsim/Car-v0")`` works whichever of the two was imported first.
+    if "gymnasium" in sys.modules:
+        _register_envs()
+    else:
+        from tflsim.imports import around_import
+
+        around_import("gymnasium", _then_register_envs)
 
 
 #: Modules by their names before tflsim's sub-packages: importable for one release, with a
