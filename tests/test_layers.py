@@ -14,10 +14,12 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("paths", "models", "controllers", "tflsim")
 
 #: Each layer may import its own and the layers below it. Layers of one rank are siblings: neither
-#: imports the other. Below them all, ``tflsim.atomic`` (atomic files, strict JSON) and above it
-#: ``tflsim.cache`` (the cache of derived things) serve every layer; ``tflsim`` itself (its
+#: imports the other. Below them all, ``tflsim.imports`` (code run around another package's
+#: import), ``tflsim.atomic`` (atomic files, strict JSON) and above it ``tflsim.cache`` (the
+#: cache of derived things) serve every layer; ``tflsim`` itself (its
 #: ``__init__``: version, headless GL, env registration by name) is no layer.
 LAYERS = {
+    "tflsim.imports": 0,
     "tflsim.atomic": 0,
     "tflsim.cache": 1,
     "paths": 2,
