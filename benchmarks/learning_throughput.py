@@ -49,10 +49,12 @@ def training(make_venv, steps: int) -> tuple[float, float]:
     """(env steps per second of ``learn(steps)``, the env's share of its wall time)."""
     import torch
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
 
     torch.set_num_threads(1)
     timed = Timed(make_venv())
     model = PPO("MlpPolicy", timed.venv, n_steps=256, batch_size=256, seed=0, device="cpu")
+    model.set_logger(Logger(None, []))  # SB3's default logger leaves a folder in the temp directory
     start = time.perf_counter()
     model.learn(steps)
     wall = time.perf_counter() - start

@@ -79,6 +79,7 @@ def train(vehicle: str, algorithm: str, *, steps: int, seed: int, envs: int, out
     import stable_baselines3
     import torch
     from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecMonitor
 
     from tflsim.envs.sb3 import BatchedVecEnv
@@ -93,6 +94,7 @@ def train(vehicle: str, algorithm: str, *, steps: int, seed: int, envs: int, out
     else:
         model = SAC("MlpPolicy", venv, policy_kwargs={"net_arch": [64, 64]}, learning_starts=2000, seed=seed,
                     device="cpu")  # fmt: skip
+    model.set_logger(Logger(None, []))  # the curve is logged here; SB3's default leaves a temp folder
     curve = Curve(every=max(1, steps // 200))
     started = time.perf_counter()
     model.learn(steps, callback=curve.callback)

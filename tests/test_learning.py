@@ -75,12 +75,14 @@ def test_ppo_trains_through_the_sb3_adapter_of_the_vector_env():
     """The pipeline end to end (no claim of learning): PPO's rollouts, updates and its logged
     episodes through the batched env, with episodes short enough to end in the budget."""
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecMonitor
 
     from tflsim.envs.sb3 import BatchedVecEnv
 
     venv = VecMonitor(BatchedVecEnv.make("tflsim/Unicycle-v0", num_envs=4, max_episode_steps=50))
     model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.set_logger(Logger(None, []))  # SB3's default logger leaves a folder in the temp directory
     model.learn(512)
     assert model.num_timesteps == 512 and len(model.ep_info_buffer) >= 4
     assert all(episode["l"] <= 50 for episode in model.ep_info_buffer)
