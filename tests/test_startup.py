@@ -129,6 +129,13 @@ def test_a_compiled_run_loads_neither_an_opengl_backend_nor_scipy_linalg():
     ]
 
 
+def test_a_recorded_run_leaves_rerun_to_the_process_writing_the_recording(tmp_path):
+    """The console script's process never imports rerun: its recording's own process does, beside the run."""
+    out = tmp_path / "run.rrd"
+    argv = ("run", "car", "circle:radius=20", "--duration", "0.2", "--loop", "python", "--out", str(out))
+    assert sorted(imported_by(*argv) & {"rerun", "pyarrow"}) == [] and out.is_file()
+
+
 @pytest.mark.parametrize("name", list(VEHICLES))
 def test_a_kept_law_computes_the_derived_numbers_bit_for_bit(name, tmp_path, monkeypatch):
     monkeypatch.setenv("TFLSIM_CACHE_DIR", str(tmp_path))

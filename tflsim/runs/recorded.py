@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import sys
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -83,6 +84,7 @@ def run_and_record(
     tolerance: float | None = None,
     out: str | os.PathLike[str] | None = None,
     on_progress: Callable[[float], None] | None = None,
+    writer_process: bool | None = None,
 ) -> RecordedRun:
     """:func:`tflsim.runs.simulation.simulate` with its rows streamed to the metrics and, given
     ``out``, to a Rerun recording there, as they are made (memory stays flat).
@@ -93,6 +95,10 @@ def run_and_record(
       out: the ``.rrd`` to write (None or "": no recording); it is whole or absent, whatever
         stops the run.
       on_progress: called with the fraction of the run done.
+      writer_process: whether a process of its own writes the recording
+        (:class:`tflsim.recording.process.RecordingProcess`); None: when this process has not
+        imported rerun, whose import then runs beside the run on another core. The file is the
+        same either way.
     """
     properties = run_properties(
         vehicle,
@@ -106,9 +112,15 @@ def run_and_record(
     accumulator = MetricsAccumulator(tolerance=tolerance)
     writer = None
     loading = None
-    if out:
-        # Importing rerun takes about as long as a lap of the compiled loop, which holds no GIL:
-        # it is imported on a thread meanwhile, and the writer made when the first rows arrive.
+    if writer_process is None:
+        writer_process = "rerun" not in sys.modules
+    if out and writer_process:
+        from tflsim.recording.process import RecordingProcess
+
+        writer = RecordingProcess(path, out, vehicle=vehicle, properties=properties)
+    elif out:
+        # The compiled loop holds no GIL: rerun's import runs on a thread meanwhile (where it is
+        # not imported yet), and the writer is made when the first rows arrive.
         loading = ThreadPoolExecutor(1, thread_name_prefix="tflsim-import")
         recording = loading.submit(importlib.import_module, "tflsim.recording.rrd")
 

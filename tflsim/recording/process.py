@@ -1,0 +1,177 @@
+"""A recording written by a process of its own (:class:`RecordingProcess`), for a process that has
+not imported rerun: rerun's import (most of a second, nearly all of it Python) and the logging then
+run on another core beside the simulation, instead of sharing this process's GIL.
+
+The child is ``python -m tflsim.recording.process``. It reads length-prefixed pickled messages
+(``open``, ``add``, ``close``, ``abort``) on its standard input, from the start, while it imports
+the writer, and hands them to a :class:`~tflsim.recording.writer.RecordingWriter`, which writes
+the file atomically (a temporary name, renamed on ``close``). It answers once, on its standard
+output: the file written, or the error that stopped it. It ignores SIGINT, SIGTERM and SIGHUP,
+which reach it with its parent's process group: the parent decides (an interrupted run aborts the
+recording). An end of its input before ``close`` (the parent gone) aborts it: nothing is left
+under the final name.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import pickle
+import queue
+import signal
+import struct
+import subprocess
+import sys
+import threading
+import traceback
+from collections.abc import Mapping
+from pathlib import Path as FilePath
+from typing import TYPE_CHECKING, BinaryIO
+
+if TYPE_CHECKING:  # the child imports them as it unpickles, after its reader has started
+    from models import Vehicle
+    from paths import Path
+    from tflsim.sim.result import Result
+
+_LENGTH = struct.Struct("<Q")  # each message's length, ahead of its pickle
+_BUFFERED = 32  # messages the child holds before its parent waits (memory stays flat)
+
+
+class RecordingProcess:
+    """:class:`~tflsim.recording.writer.RecordingWriter`'s :meth:`add`, :meth:`close` and
+    :meth:`abort`, carried out by a child process (see the module docstring).
+
+    Args:
+      path, out, vehicle, properties: as for :class:`~tflsim.recording.writer.RecordingWriter`.
+
+    Raises (from :meth:`add` or :meth:`close`, once the child has stopped):
+      RuntimeError: the child failed; the message names its error.
+    """
+
+    def __init__(
+        self, path: Path, out: str | os.PathLike[str], *, vehicle: Vehicle, properties: Mapping[str, object]
+    ) -> None:
+        self.out = out
+        # The child renders nothing: MuJoCo's import there skips its OpenGL backend.
+        env = {**os.environ, "MUJOCO_GL": "disable"}
+        self._child = subprocess.Popen(
+            [sys.executable, "-m", "tflsim.recording.process"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env
+        )
+        self._send(("open", path, os.fspath(out), vehicle, dict(properties)))
+
+    def add(self, chunk: Result) -> None:
+        """Send the next rows."""
+        self._send(("add", chunk))
+
+    def close(self, run: Result) -> FilePath:
+        """Send the outcome, wait for the child to write and rename the file; returns its name."""
+        self._send(("close", run))
+        self._child.stdin.close()
+        answer = self._answer()
+        if answer[0] != "closed":
+            raise self._failure(answer)
+        return FilePath(answer[1])
+
+    def abort(self) -> None:
+        """Have the child drop its temporary file, and wait for it; nothing is left under the final name."""
+        child = self._child
+        if not child.stdin.closed:
+            with contextlib.suppress(OSError):  # the child has already ended
+                _write(child.stdin, ("abort",))
+            with contextlib.suppress(OSError):
+                child.stdin.close()
+        try:
+            child.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+        finally:
+            child.stdout.close()
+
+    def _send(self, message: tuple) -> None:
+        try:
+            _write(self._child.stdin, message)
+        except OSError:  # the child stopped (an error, or it died): say why
+            raise self._failure(self._answer()) from None
+
+    def _answer(self) -> tuple:
+        """The child's one answer (waits for it to end)."""
+        try:
+            answer = pickle.load(self._child.stdout)
+        except (EOFError, pickle.UnpicklingError):
+            answer = ("died", self._child.wait())
+        self._child.wait()
+        self._child.stdout.close()
+        return answer
+
+    def _failure(self, answer: tuple) -> RuntimeError:
+        if answer[0] == "error":
+            _, kind, message, trace = answer
+            return RuntimeError(f"writing the recording {os.fspath(self.out)} failed: {kind}: {message}\n{trace}")
+        return RuntimeError(
+            f"the process writing the recording {os.fspath(self.out)} ended without writing it ({answer})"
+        )
+
+
+def _write(stream: BinaryIO, message: tuple) -> None:
+    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(_LENGTH.pack(len(data)) + data)
+    stream.flush()
+
+
+def _answer_with(answers: BinaryIO, message: tuple) -> None:
+    pickle.dump(message, answers)
+    answers.flush()
+
+
+def _read_messages(stream: BinaryIO, messages: queue.Queue) -> None:
+    """Put each message's pickle in ``messages`` as it arrives; None at the end of the input."""
+    while True:
+        head = stream.read(_LENGTH.size)
+        data = stream.read(_LENGTH.unpack(head)[0]) if len(head) == _LENGTH.size else b""
+        if not data:
+            messages.put(None)
+            return
+        messages.put(data)
+
+
+def main() -> int:
+    """The child: read the messages from the start, import the writer meanwhile, then write."""
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
+    answers = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # anything printed goes to standard error
+    messages: queue.Queue = queue.Queue(maxsize=_BUFFERED)
+    threading.Thread(target=_read_messages, args=(sys.stdin.buffer, messages), daemon=True).start()
+    from tflsim.recording.writer import RecordingWriter  # the import this process exists for
+
+    writer = None
+    try:
+        while (data := messages.get()) is not None:
+            kind, *args = pickle.loads(data)
+            if kind == "open":
+                path, out, vehicle, properties = args
+                writer = RecordingWriter(path, out, vehicle=vehicle, properties=properties)
+            elif kind == "add":
+                writer.add(args[0])
+            elif kind == "close":
+                out = writer.close(args[0])
+                writer = None
+                _answer_with(answers, ("closed", os.fspath(out)))
+                return 0
+            else:  # "abort"
+                break
+    except BaseException as error:
+        if writer is not None:
+            writer.abort()
+        _answer_with(answers, ("error", type(error).__name__, str(error), traceback.format_exc(limit=4)))
+        return 1
+    if writer is not None:  # aborted, or the parent is gone
+        writer.abort()
+    _answer_with(answers, ("aborted",))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
