@@ -49,7 +49,7 @@ def test_a_recording_written_by_its_own_process_is_the_one_written_here(tmp_path
     made = _children(monkeypatch)
     there = _run(tmp_path / "there.rrd", writer_process=True)
     here = _run(tmp_path / "here.rrd", writer_process=False)
-    assert len(made) == 1 and made[0]._child.returncode == 0
+    assert len(made) == 1 and made[0]._child.returncode == process.CLOSED
     assert there.rrd == str(tmp_path / "there.rrd") and sorted(p.name for p in tmp_path.iterdir()) == [
         "here.rrd",
         "there.rrd",
@@ -105,7 +105,7 @@ def test_a_writer_process_whose_parent_is_gone_leaves_nothing(tmp_path):
     )
     process._write(child.stdin, ("open", INDY, str(tmp_path / "run.rrd"), CAR, {}))
     child.stdin.close()
-    assert child.wait(timeout=120) == 0
+    assert child.wait(timeout=120) == process.ABORTED
     assert pickle.load(child.stdout) == ("aborted",)
     child.stdout.close()
     assert list(tmp_path.iterdir()) == []

@@ -6,10 +6,11 @@ The child is ``python -m tflsim.recording.process``. It reads length-prefixed pi
 (``open``, ``add``, ``close``, ``abort``) on its standard input, from the start, while it imports
 the writer, and hands them to a :class:`~tflsim.recording.writer.RecordingWriter`, which writes
 the file atomically (a temporary name, renamed on ``close``). It answers once, on its standard
-output: the file written, or the error that stopped it. It ignores SIGINT, SIGTERM and SIGHUP,
-which reach it with its parent's process group: the parent decides (an interrupted run aborts the
-recording). An end of its input before ``close`` (the parent gone) aborts it: nothing is left
-under the final name.
+output, the file written or the error that stopped it, and exits with :data:`CLOSED`,
+:data:`FAILED` or :data:`ABORTED`. It runs in a process group of its own and ignores SIGINT,
+SIGTERM and SIGHUP: a Ctrl-C of the terminal reaches the parent only, which decides (an
+interrupted run aborts the recording). An end of its input before ``close`` (the parent gone)
+aborts it. Aborted, nothing is left under the final name.
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ if TYPE_CHECKING:  # the child imports them as it unpickles, after its reader ha
 
 _LENGTH = struct.Struct("<Q")  # each message's length, ahead of its pickle
 _BUFFERED = 32  # messages the child holds before its parent waits (memory stays flat)
+#: The child's exit codes.
+CLOSED, FAILED, ABORTED = 0, 1, 3
 
 
 class RecordingProcess:
@@ -55,8 +58,10 @@ class RecordingProcess:
         # The child renders nothing: MuJoCo's import there skips its OpenGL backend.
         env = {**os.environ, "MUJOCO_GL": "disable"}
         self._child = subprocess.Popen(
-            [sys.executable, "-m", "tflsim.recording.process"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env
-        )
+            [sys.executable, "-m", "tflsim.recording.process"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, process_group=0,
+        )  # fmt: skip
+        self._written: FilePath | None = None
         self._send(("open", path, os.fspath(out), vehicle, dict(properties)))
 
     def add(self, chunk: Result) -> None:
@@ -67,13 +72,25 @@ class RecordingProcess:
         """Send the outcome, wait for the child to write and rename the file; returns its name."""
         self._send(("close", run))
         self._child.stdin.close()
-        answer = self._answer()
+        try:
+            answer = self._answer()
+        except BaseException:  # interrupted while the child writes: it finishes, then the file goes
+            self._child.wait()
+            if self._child.returncode == CLOSED:
+                FilePath(self.out).unlink(missing_ok=True)
+            raise
         if answer[0] != "closed":
             raise self._failure(answer)
-        return FilePath(answer[1])
+        self._written = FilePath(answer[1])
+        return self._written
 
     def abort(self) -> None:
-        """Have the child drop its temporary file, and wait for it; nothing is left under the final name."""
+        """Have the child drop its temporary file, and wait for it; nothing is left under the final
+        name (after :meth:`close`, the file it wrote is removed: an interrupt that lands just after
+        the close still leaves no recording of an interrupted run)."""
+        if self._written is not None:
+            self._written.unlink(missing_ok=True)
+            return
         child = self._child
         if not child.stdin.closed:
             with contextlib.suppress(OSError):  # the child has already ended
@@ -159,18 +176,18 @@ def main() -> int:
                 out = writer.close(args[0])
                 writer = None
                 _answer_with(answers, ("closed", os.fspath(out)))
-                return 0
+                return CLOSED
             else:  # "abort"
                 break
     except BaseException as error:
         if writer is not None:
             writer.abort()
         _answer_with(answers, ("error", type(error).__name__, str(error), traceback.format_exc(limit=4)))
-        return 1
+        return FAILED
     if writer is not None:  # aborted, or the parent is gone
         writer.abort()
     _answer_with(answers, ("aborted",))
-    return 0
+    return ABORTED
 
 
 if __name__ == "__main__":
