@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 
 import pytest
 
@@ -146,6 +147,27 @@ def test_a_dying_worker_fails_only_its_own_row():
     statuses = [r["status"] for r in run.rows]
     assert statuses == ["ok"] * 3 + ["failed"] + ["ok"] * 4, [r["reason"] for r in run.rows]
     assert "worker process died" in run.rows[3]["reason"] and run.crashed
+
+
+class Telling(Controller):
+    """A law that fails with the value of an environment variable in its process."""
+
+    name = "telling"
+
+    def _law(self, x, t):
+        raise RuntimeError(f"mark={os.environ.get('TFLSIM_TEST_MARK')}")
+
+
+def test_workers_see_the_callers_environment_as_it_is_at_each_run(monkeypatch):
+    """The fork server keeps the environment it started with; each worker is given the caller's."""
+    register_controller(Telling)
+    try:
+        for mark in ("first", "second"):
+            monkeypatch.setenv("TFLSIM_TEST_MARK", mark)
+            rows = run_matrix([small(controller="telling"), small(controller="telling", seed=1)], workers=2).rows
+            assert all(f"mark={mark}" in row["reason"] for row in rows), [row["reason"] for row in rows]
+    finally:
+        CONTROLLERS.pop("telling")
 
 
 def test_a_controller_registered_inside_a_function_is_refused_for_workers_by_name():

@@ -109,3 +109,21 @@ def test_a_writer_process_whose_parent_is_gone_leaves_nothing(tmp_path):
     assert pickle.load(child.stdout) == ("aborted",)
     child.stdout.close()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_writer_process_that_fails_with_its_input_open_exits_as_failed(tmp_path):
+    """Its reader thread still waits on the open input when it exits (it must not abort the process)."""
+    child = subprocess.Popen(
+        [sys.executable, "-m", "tflsim.recording.process"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )  # fmt: skip
+    process._write(child.stdin, ("open", INDY, str(tmp_path / "missing" / "run.rrd"), CAR, {}))
+    try:
+        assert child.wait(timeout=120) == process.FAILED, child.stderr.read()
+        kind, name, message = pickle.load(child.stdout)
+        assert (kind, name) == ("error", "FileNotFoundError") and "missing" in message
+    finally:
+        child.stdin.close()
+        child.stdout.close()
+        child.stderr.close()
+    assert list(tmp_path.iterdir()) == []

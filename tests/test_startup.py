@@ -88,6 +88,24 @@ def test_import_tflsim_imports_no_gymnasium_yet_the_ids_are_registered_in_any_or
     assert done.returncode == 0, done.stderr[-2000:]
 
 
+_TWO_HOOKS = """
+import importlib.util, sys
+from tflsim.imports import around_import
+calls = []
+around_import("wave", lambda load: (calls.append("a"), load()))
+around_import("wave", lambda load: (calls.append("b"), load()))
+assert importlib.util.find_spec("wave") is not None and calls == []  # a search is not an import
+import wave
+import wave
+assert calls == ["b", "a"], calls
+"""
+
+
+def test_two_hooks_around_one_import_both_run_once():
+    done = subprocess.run([sys.executable, "-c", _TWO_HOOKS], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
 def test_the_vehicle_model_command_imports_no_heavy_library(tmp_path):
     assert sorted(imported_by("model", "car", "--out", str(tmp_path / "car.xml")) & {*HEAVY, "rerun"}) == []
 

@@ -28,24 +28,31 @@ class _AroundImport:
     def __init__(self, name: str, around: Callable[[Callable[[], None]], None]) -> None:
         self.name = name
         self.around = around
+        self.done = False  # it stays in sys.meta_path (removing it could upset another thread's search)
+        self.searching = False  # two hooks for one module each search past the other once
 
     def find_spec(self, fullname: str, path: object = None, target: object = None) -> object:
-        if fullname != self.name:
+        if fullname != self.name or self.done or self.searching:
             return None
-        for finder in sys.meta_path:
-            find = getattr(finder, "find_spec", None) if finder is not self else None
-            spec = find(fullname, path, target) if find else None
-            if spec is not None:
-                break
-        else:
-            return None
-        if spec.loader is not None and hasattr(spec.loader, "exec_module"):
+        self.searching = True
+        try:
+            spec = self._found(fullname, path, target)
+        finally:
+            self.searching = False
+        if spec is not None and spec.loader is not None and hasattr(spec.loader, "exec_module"):
             exec_module = spec.loader.exec_module  # this spec's own loader (a new one per search)
 
             def exec_around(module: object) -> None:
-                if self in sys.meta_path:
-                    sys.meta_path.remove(self)
+                self.done = True
                 self.around(lambda: exec_module(module))
 
             spec.loader.exec_module = exec_around
         return spec
+
+    def _found(self, fullname: str, path: object, target: object) -> object:
+        for finder in list(sys.meta_path):
+            find = getattr(finder, "find_spec", None) if finder is not self else None
+            spec = find(fullname, path, target) if find else None
+            if spec is not None:
+                return spec
+        return None

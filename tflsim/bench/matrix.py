@@ -19,6 +19,7 @@ import multiprocessing
 import os
 import pickle
 import signal
+import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
@@ -333,12 +334,13 @@ def _run_ray(
         import ray
     except ImportError:
         raise RuntimeError("the ray executor needs Ray: pip install 'tflsim[ray]' (or ray)") from None
+    controllers = _controllers_for_workers(cases)  # refused before a Ray instance is started
     started = not ray.is_initialized()
     if started:
         options = {"address": address} if address else {"num_cpus": workers}
         ray.init(include_dashboard=False, log_to_driver=False, **options)
     remote = ray.remote(_run_case_with)
-    controllers = ray.put(_controllers_for_workers())
+    controllers = ray.put(controllers)
     refs = {remote.remote(case, controllers): i for i, case in enumerate(cases)}
     pending = list(refs)
     try:
@@ -372,7 +374,7 @@ def _run_pool(
             max_workers=workers,
             mp_context=_worker_context(),
             initializer=_start_worker,
-            initargs=(_controllers_for_workers(),),
+            initargs=(_controllers_for_workers(cases), dict(os.environ)),
         )
         pending: dict[Future, int] = {pool.submit(_run_case_in_worker, cases[i]): i for i in batch}
         try:
@@ -442,13 +444,21 @@ def _run_case_in_worker(case: Case) -> dict[str, object]:
         _running_case = False
 
 
-def _controllers_for_workers() -> dict[str, type]:
-    """The caller's controller registry, as sent to each worker (which imports only the built-in
-    one): controllers registered at run time run there too."""
-    registry = dict(CONTROLLERS)
+def _controllers_for_workers(cases: Sequence[Case]) -> dict[str, type]:
+    """The caller's classes of the controllers ``cases`` use, as sent to each worker (which
+    imports only the built-in registry): controllers registered at run time run there too.
+
+    Raises:
+      ValueError: a class a worker cannot import by name (defined in a function, or in an
+        interactive session's ``__main__``).
+    """
+    main_file = getattr(sys.modules.get("__main__"), "__file__", None)
+    registry = {case.controller: CONTROLLERS[case.controller] for case in cases if case.controller in CONTROLLERS}
     for name, cls in registry.items():
         try:
             pickle.dumps(cls)
+            if cls.__module__ == "__main__" and not main_file:
+                raise pickle.PicklingError("it is defined in an interactive session's __main__")
         except (pickle.PicklingError, AttributeError, TypeError) as error:
             raise ValueError(
                 f"controller {name!r} ({cls.__qualname__}) cannot be sent to the worker processes ({error}): "
@@ -463,9 +473,12 @@ def _run_case_with(case: Case, controllers: dict[str, type]) -> dict[str, object
     return run_case(case)
 
 
-def _start_worker(controllers: dict[str, type]) -> None:
-    """In a new worker: the caller's controllers (see :func:`_controllers_for_workers`), then the
-    signals (see :func:`_worker_signals`)."""
+def _start_worker(controllers: dict[str, type], environment: dict[str, str]) -> None:
+    """In a new worker: the caller's environment as it is now (the fork server keeps the one it
+    started with; e.g. ``TFLSIM_CACHE_DIR``), its controllers (see
+    :func:`_controllers_for_workers`), then the signals (see :func:`_worker_signals`)."""
+    os.environ.clear()
+    os.environ.update(environment)
     CONTROLLERS.update(controllers)
     _worker_signals()
 
@@ -481,8 +494,9 @@ def _worker_signals() -> None:
         os._exit(128 + signum)
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    for number in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(number, stop)
+    for name in ("SIGTERM", "SIGHUP"):  # SIGHUP: POSIX only
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), stop)
 
 
 def _lost_row(case: Case, why: str) -> dict[str, object]:

@@ -42,6 +42,9 @@ def _without(name: str) -> Callable[[Callable[[], None]], None]:
     ``name`` imports as usual."""
 
     def around(load: Callable[[], None]) -> None:
+        if name in sys.modules:  # imported meanwhile: nothing to skip
+            load()
+            return
         sys.modules[name] = None  # import raises ModuleNotFoundError, its parents not imported
         try:
             load()

@@ -95,6 +95,8 @@ def run_command(args: argparse.Namespace) -> int:
             tolerance=args.tolerance,
             out=args.out,
             on_progress=bar,
+            # One run: where rerun is not imported yet, its import and the writing run beside it.
+            writer_process="rerun" not in sys.modules,
         )
     result = run.result
     if args.json:

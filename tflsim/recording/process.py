@@ -55,8 +55,11 @@ class RecordingProcess:
         self, path: Path, out: str | os.PathLike[str], *, vehicle: Vehicle, properties: Mapping[str, object]
     ) -> None:
         self.out = out
-        # The child renders nothing: MuJoCo's import there skips its OpenGL backend.
-        env = {**os.environ, "MUJOCO_GL": "disable"}
+        # The child renders nothing: MuJoCo's import there skips its OpenGL backend. It imports
+        # the tflsim this process runs (its folder first on the path).
+        root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        search = os.pathsep.join([root, *filter(None, [os.environ.get("PYTHONPATH")])])
+        env = {**os.environ, "MUJOCO_GL": "disable", "PYTHONPATH": search}
         self._child = subprocess.Popen(
             [sys.executable, "-m", "tflsim.recording.process"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, process_group=0,
@@ -92,6 +95,7 @@ class RecordingProcess:
             self._written.unlink(missing_ok=True)
             return
         child = self._child
+        closing = child.stdin.closed  # the close was sent: the child may finish it first
         if not child.stdin.closed:
             with contextlib.suppress(OSError):  # the child has already ended
                 _write(child.stdin, ("abort",))
@@ -104,6 +108,8 @@ class RecordingProcess:
             child.wait()
         finally:
             child.stdout.close()
+        if closing and child.returncode == CLOSED:
+            FilePath(self.out).unlink(missing_ok=True)
 
     def _send(self, message: tuple) -> None:
         try:
@@ -123,10 +129,11 @@ class RecordingProcess:
 
     def _failure(self, answer: tuple) -> RuntimeError:
         if answer[0] == "error":
-            _, kind, message, trace = answer
-            return RuntimeError(f"writing the recording {os.fspath(self.out)} failed: {kind}: {message}\n{trace}")
+            _, kind, message = answer
+            return RuntimeError(f"writing the recording {os.fspath(self.out)} failed: {kind}: {message}")
         return RuntimeError(
-            f"the process writing the recording {os.fspath(self.out)} ended without writing it ({answer})"
+            f"the process writing the recording {os.fspath(self.out)} ended without writing it ({answer}); "
+            "its standard error says why"
         )
 
 
@@ -143,13 +150,24 @@ def _answer_with(answers: BinaryIO, message: tuple) -> None:
 
 def _read_messages(stream: BinaryIO, messages: queue.Queue) -> None:
     """Put each message's pickle in ``messages`` as it arrives; None at the end of the input."""
-    while True:
-        head = stream.read(_LENGTH.size)
-        data = stream.read(_LENGTH.unpack(head)[0]) if len(head) == _LENGTH.size else b""
-        if not data:
-            messages.put(None)
-            return
-        messages.put(data)
+    try:
+        while True:
+            head = _read_exactly(stream, _LENGTH.size)
+            data = _read_exactly(stream, _LENGTH.unpack(head)[0]) if len(head) == _LENGTH.size else b""
+            if not data:
+                return
+            messages.put(data)
+    finally:
+        messages.put(None)
+
+
+def _read_exactly(stream: BinaryIO, size: int) -> bytes:
+    """``size`` bytes of ``stream``, or fewer at its end (a pipe's reads may return less)."""
+    parts, left = [], size
+    while left and (part := stream.read(left)):
+        parts.append(part)
+        left -= len(part)
+    return b"".join(parts)
 
 
 def main() -> int:
@@ -160,11 +178,13 @@ def main() -> int:
     answers = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # anything printed goes to standard error
     messages: queue.Queue = queue.Queue(maxsize=_BUFFERED)
-    threading.Thread(target=_read_messages, args=(sys.stdin.buffer, messages), daemon=True).start()
-    from tflsim.recording.writer import RecordingWriter  # the import this process exists for
-
+    # Raw reads: the thread may still wait on its input when this process exits.
+    stream = os.fdopen(os.dup(sys.stdin.fileno()), "rb", buffering=0)
+    threading.Thread(target=_read_messages, args=(stream, messages), daemon=True).start()
     writer = None
     try:
+        from tflsim.recording.writer import RecordingWriter  # the import this process exists for
+
         while (data := messages.get()) is not None:
             kind, *args = pickle.loads(data)
             if kind == "open":
@@ -182,7 +202,8 @@ def main() -> int:
     except BaseException as error:
         if writer is not None:
             writer.abort()
-        _answer_with(answers, ("error", type(error).__name__, str(error), traceback.format_exc(limit=4)))
+        traceback.print_exc(limit=4)  # to standard error, the parent's
+        _answer_with(answers, ("error", type(error).__name__, str(error)[:2000]))
         return FAILED
     if writer is not None:  # aborted, or the parent is gone
         writer.abort()
@@ -191,4 +212,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    sys.stderr.flush()
+    os._exit(code)  # at once: the reader thread may still wait on its input

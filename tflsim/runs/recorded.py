@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import importlib
 import os
-import sys
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -84,7 +83,7 @@ def run_and_record(
     tolerance: float | None = None,
     out: str | os.PathLike[str] | None = None,
     on_progress: Callable[[float], None] | None = None,
-    writer_process: bool | None = None,
+    writer_process: bool = False,
 ) -> RecordedRun:
     """:func:`tflsim.runs.simulation.simulate` with its rows streamed to the metrics and, given
     ``out``, to a Rerun recording there, as they are made (memory stays flat).
@@ -95,10 +94,10 @@ def run_and_record(
       out: the ``.rrd`` to write (None or "": no recording); it is whole or absent, whatever
         stops the run.
       on_progress: called with the fraction of the run done.
-      writer_process: whether a process of its own writes the recording
-        (:class:`tflsim.recording.process.RecordingProcess`); None: when this process has not
-        imported rerun, whose import then runs beside the run on another core. The file is the
-        same either way.
+      writer_process: a process of its own writes the recording
+        (:class:`tflsim.recording.process.RecordingProcess`): for one run in a process that has
+        not imported rerun, whose import then runs beside the run on another core (a new
+        interpreter each run, so not for runs in a loop). The file is the same either way.
     """
     properties = run_properties(
         vehicle,
@@ -112,8 +111,6 @@ def run_and_record(
     accumulator = MetricsAccumulator(tolerance=tolerance)
     writer = None
     loading = None
-    if writer_process is None:
-        writer_process = "rerun" not in sys.modules
     if out and writer_process:
         from tflsim.recording.process import RecordingProcess
 
