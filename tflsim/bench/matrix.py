@@ -450,7 +450,7 @@ def _controllers_for_workers(cases: Sequence[Case]) -> dict[str, type]:
 
     Raises:
       ValueError: a class a worker cannot import by name (defined in a function, or in an
-        interactive session's ``__main__``).
+        interactive interpreter's ``__main__``, a notebook's).
     """
     main_file = getattr(sys.modules.get("__main__"), "__file__", None)
     registry = {case.controller: CONTROLLERS[case.controller] for case in cases if case.controller in CONTROLLERS}
@@ -458,7 +458,7 @@ def _controllers_for_workers(cases: Sequence[Case]) -> dict[str, type]:
         try:
             pickle.dumps(cls)
             if cls.__module__ == "__main__" and not main_file:
-                raise pickle.PicklingError("it is defined in an interactive session's __main__")
+                raise pickle.PicklingError("it is defined in an interactive interpreter's __main__")
         except (pickle.PicklingError, AttributeError, TypeError) as error:
             raise ValueError(
                 f"controller {name!r} ({cls.__qualname__}) cannot be sent to the worker processes ({error}): "

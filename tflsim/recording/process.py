@@ -55,11 +55,8 @@ class RecordingProcess:
         self, path: Path, out: str | os.PathLike[str], *, vehicle: Vehicle, properties: Mapping[str, object]
     ) -> None:
         self.out = out
-        # The child renders nothing: MuJoCo's import there skips its OpenGL backend. It imports
-        # the tflsim this process runs (its folder first on the path).
-        root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-        search = os.pathsep.join([root, *filter(None, [os.environ.get("PYTHONPATH")])])
-        env = {**os.environ, "MUJOCO_GL": "disable", "PYTHONPATH": search}
+        # The child renders nothing: MuJoCo's import there skips its OpenGL backend.
+        env = {**os.environ, "MUJOCO_GL": "disable", **_search_path_of_this_tflsim()}
         self._child = subprocess.Popen(
             [sys.executable, "-m", "tflsim.recording.process"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, process_group=0,
@@ -135,6 +132,19 @@ class RecordingProcess:
             f"the process writing the recording {os.fspath(self.out)} ended without writing it ({answer}); "
             "its standard error says why"
         )
+
+
+def _search_path_of_this_tflsim() -> dict[str, str]:
+    """``PYTHONPATH`` for a child that imports the tflsim this process runs: its folder first,
+    unless it is a site folder the child searches anyway (put ahead of the standard library, a
+    site folder could shadow it)."""
+    import site
+
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    sites = {os.path.realpath(folder) for folder in [*site.getsitepackages(), site.getusersitepackages()]}
+    if os.path.realpath(root) in sites:
+        return {}
+    return {"PYTHONPATH": os.pathsep.join([root, *filter(None, [os.environ.get("PYTHONPATH")])])}
 
 
 def _write(stream: BinaryIO, message: tuple) -> None:
