@@ -8,8 +8,9 @@ import sys
 import pytest
 from hypothesis import HealthCheck, settings
 
-# tflsim's own headless choice (OSMesa where its library is found, else EGL; a developer's
-# MUJOCO_GL wins), made before anything imports mujoco: the tests run what a user's import runs.
+# tflsim's own headless choice (EGL where a vendor of it is installed, else OSMesa where its library
+# is found, else EGL; a developer's MUJOCO_GL wins), made before anything imports mujoco: the tests
+# run what a user's import runs.
 import tflsim  # noqa: F401
 
 # Hypothesis's timing checks (a per-example deadline, the slow-generation health check) fail on a

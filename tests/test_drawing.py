@@ -53,9 +53,8 @@ def test_every_vehicle_geom_is_visible_from_above(name, offscreen_gl):
 
 
 def test_import_tflsim_picks_a_headless_backend_that_renders(offscreen_gl):
-    """Without a display or MUJOCO_GL, ``import tflsim`` points MuJoCo at OSMesa where its library is
-    found, else EGL, and that backend renders a frame (the conftest makes the same choice)."""
-    import ctypes.util
+    """Without a display or MUJOCO_GL, ``import tflsim`` points MuJoCo at EGL or OSMesa (the rule:
+    tests/test_startup.py), and that backend renders a frame (the conftest makes the same choice)."""
     import os
     import subprocess
     import sys
@@ -68,5 +67,5 @@ def test_import_tflsim_picks_a_headless_backend_that_renders(offscreen_gl):
     )
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    expected = "osmesa" if ctypes.util.find_library("OSMesa") else "egl"
-    assert done.stdout.split() == [expected, "(8,", "8,", "3)"]
+    chosen, *shape = done.stdout.split()
+    assert chosen in ("egl", "osmesa") and shape == ["(8,", "8,", "3)"]

@@ -303,3 +303,66 @@ def test_each_package_imports_first_in_a_fresh_process(first):
         timeout=300,
     )
     assert done.returncode == 0, done.stderr[-2000:]
+
+
+def _library_process(code: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+
+
+def test_a_library_process_probes_for_a_blas_only_where_numba_reads_the_answer():
+    """An env's make and reset load its compiled step without importing scipy.linalg; compiling
+    np.correlate then probes as numba would have at its import (same answer, same numbers)."""
+    done = _library_process(
+        "import sys, gymnasium, tflsim, numba, numpy as np\n"
+        "env = gymnasium.make('tflsim/Car-v0'); env.reset(seed=0); env.step(env.action_space.sample())\n"
+        "import numba.np.arraymath as arraymath\n"
+        "before = ('scipy.linalg' in sys.modules, arraymath._HAVE_BLAS)\n"
+        "a, b = np.arange(7.0), np.array([0.5, -1.0, 2.0])\n"
+        "same = numba.njit(lambda a, b: np.correlate(a, b))(a, b).tolist() == np.correlate(a, b).tolist()\n"
+        "from numba.np.linalg import ensure_blas\n"
+        "ensure_blas()\n"  # scipy's BLAS is installed here: the probe's answer is True
+        "print(before, 'scipy.linalg' in sys.modules, arraymath._HAVE_BLAS, same)\n"
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["(False,", "False)", "True", "True", "True"]
+
+
+def test_a_process_that_imported_scipy_linalg_first_keeps_numbas_probe():
+    done = _library_process(
+        "import scipy.linalg, tflsim, numba\n"
+        "numba.njit(lambda: 1)()\n"  # loads numba's array functions
+        "import numba.np.arraymath as arraymath\n"
+        "print(arraymath._HAVE_BLAS, arraymath._get_inner_prod.__name__)\n"
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["True", "_get_inner_prod"]
+
+
+@pytest.mark.parametrize(
+    ("environ", "libraries", "vendor_files", "chosen"),
+    [
+        ({"DISPLAY": ":0"}, {"EGL", "OSMesa"}, True, None),  # a display: MuJoCo's own default
+        ({"MUJOCO_GL": "glfw"}, {"EGL", "OSMesa"}, True, "glfw"),  # the user's choice wins
+        ({}, {"EGL", "OSMesa"}, True, "egl"),
+        ({}, {"EGL", "OSMesa"}, False, "osmesa"),  # EGL without a vendor cannot render
+        ({"__EGL_VENDOR_LIBRARY_FILENAMES": "/opt/v.json"}, {"EGL", "OSMesa"}, False, "egl"),
+        ({}, {"OSMesa"}, True, "osmesa"),
+        ({}, set(), False, "egl"),  # neither found: EGL (its error names the fix)
+    ],
+)
+def test_the_headless_opengl_choice(monkeypatch, environ, libraries, vendor_files, chosen):
+    import ctypes.util
+    import glob
+
+    import tflsim
+
+    for name in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY", "__EGL_VENDOR_LIBRARY_FILENAMES"):
+        monkeypatch.delenv(name, raising=False)
+    for name, value in environ.items():
+        monkeypatch.setenv(name, value)
+    monkeypatch.setattr(ctypes.util, "find_library", lambda name: f"lib{name}.so" if name in libraries else None)
+    monkeypatch.setattr(glob, "glob", lambda pattern: [pattern.replace("*", "50_mesa")] if vendor_files else [])
+    tflsim._headless_gl_default()
+    assert os.environ.get("MUJOCO_GL") == chosen
+    if chosen in ("egl", "osmesa") and "MUJOCO_GL" not in environ:
+        assert os.environ["PYOPENGL_PLATFORM"] == chosen

@@ -9,17 +9,27 @@ import os
 import sys
 from collections.abc import Callable
 
+from tflsim.imports import around_import, defer_blas_probe
+
 __version__ = "0.1.0"
 
 
 def _headless_gl_default() -> None:
-    """Without a display, point MuJoCo's renderer at OSMesa (or EGL) before mujoco is imported;
-    an explicit ``MUJOCO_GL`` always wins."""
+    """Without a display, point MuJoCo's renderer at EGL or OSMesa before mujoco is imported;
+    an explicit ``MUJOCO_GL`` always wins.
+
+    EGL where its library and a vendor of it (a glvnd vendor file: Mesa's renders without a GPU)
+    are installed, since its backend imports in a fraction of OSMesa's time (PyOpenGL's OSMesa
+    module is most of mujoco's import); else OSMesa where its library is found; else EGL."""
     if os.environ.get("MUJOCO_GL") or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
         return
     import ctypes.util
+    import glob
 
-    os.environ["MUJOCO_GL"] = "osmesa" if ctypes.util.find_library("OSMesa") else "egl"
+    folders = ("/usr/share/glvnd/egl_vendor.d", "/etc/glvnd/egl_vendor.d")
+    vendor = os.environ.get("__EGL_VENDOR_LIBRARY_FILENAMES") or any(glob.glob(f"{f}/*.json") for f in folders)
+    egl = ctypes.util.find_library("EGL") is not None and bool(vendor)
+    os.environ["MUJOCO_GL"] = "egl" if egl or not ctypes.util.find_library("OSMesa") else "osmesa"
     os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
 
@@ -68,6 +78,7 @@ def _then_register_envs(load: Callable[[], None]) -> None:
     _register_envs()
 
 
+defer_blas_probe()
 if _started_by_the_command_line():
     _quiet_until_main()
 else:
@@ -78,8 +89,6 @@ else:
     if "gymnasium" in sys.modules:
         _register_envs()
     else:
-        from tflsim.imports import around_import
-
         around_import("gymnasium", _then_register_envs)
 
 
