@@ -366,3 +366,28 @@ def test_the_headless_opengl_choice(monkeypatch, environ, libraries, vendor_file
     assert os.environ.get("MUJOCO_GL") == chosen
     if chosen in ("egl", "osmesa") and "MUJOCO_GL" not in environ:
         assert os.environ["PYOPENGL_PLATFORM"] == chosen
+
+
+def test_a_compile_is_announced_with_its_progress_and_a_cached_one_is_not(tmp_path, caplog):
+    """A vehicle's first use says that it compiles, how long it has taken so far, and when it is done."""
+    import logging
+    import time
+    import types
+
+    from tflsim.kernels.source import compiling
+
+    module = types.SimpleNamespace(__file__=str(tmp_path / "tflsim_loop_car_0.py"), __name__="tflsim_loop_car_0")
+    progress = compiling(module, "run_packed", what="the car's closed loop", every=0.05)
+    with caplog.at_level(logging.INFO, logger="tflsim.kernels"), progress:
+        time.sleep(0.3)
+    said = [record.getMessage() for record in caplog.records]
+    assert said[0].startswith("compiling the car's closed loop for its first use")
+    assert said[-1].startswith("compiled the car's closed loop in ")
+    assert len(said) >= 4 and all(line.startswith("still compiling the car's closed loop: ") for line in said[1:-1])
+    caplog.clear()
+    (tmp_path / "__pycache__").mkdir()
+    (tmp_path / "__pycache__" / "tflsim_loop_car_0.run_packed-12.py311.nbi").write_bytes(b"")
+    progress = compiling(module, "run_packed", what="the car's closed loop", every=0.05)
+    with caplog.at_level(logging.INFO, logger="tflsim.kernels"), progress:
+        time.sleep(0.2)
+    assert caplog.records == []

@@ -26,7 +26,7 @@ from paths.compiled import path_data
 from paths.projection import cold_project
 from tflsim.kernels import closed_loop as loop
 from tflsim.kernels.packing import as_kind, pack
-from tflsim.kernels.source import announce_compile, generated
+from tflsim.kernels.source import compiling, generated
 from tflsim.sim import rules
 
 
@@ -239,8 +239,8 @@ class CompiledRun:
 
     def compile(self) -> None:
         """Compile (or load from the cache) outside any timing: a call that runs no step."""
-        announce_compile(self._module, "run_packed", what=f"the {self.vehicle.name}'s closed loop")
-        self._call(self.k_end + 1, self.k_end + 1, np.zeros((1, len(self.status), self.width)), 0)
+        with compiling(self._module, "run_packed", what=f"the {self.vehicle.name}'s closed loop"):
+            self._call(self.k_end + 1, self.k_end + 1, np.zeros((1, len(self.status), self.width)), 0)
 
     def _call(self, k0: int, k_stop: int, rows: np.ndarray, slot0: int) -> int:
         p = self.plant

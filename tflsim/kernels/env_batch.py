@@ -28,8 +28,8 @@ from tflsim.kernels import closed_loop as loop
 from tflsim.kernels import env_step
 from tflsim.kernels.drivers import Plant, project_cold, warning_counters
 from tflsim.kernels.env_step import AT_END, DIST, FOOT_X, FOOT_Y, SEGMENT, U_PATH
-from tflsim.kernels.packing import as_kind, pack
-from tflsim.kernels.source import announce_compile
+from tflsim.kernels.packing import TABLE, TABLES, as_kind, pack
+from tflsim.kernels.source import compiling
 from tflsim.sim import rules
 
 
@@ -211,7 +211,8 @@ class EnvBatch:
         self._keep = arrays  # the table holds addresses: keep what they point to
         self._table, self._scalars = pack(env_step.ARGUMENTS, arrays)
         self._step_packed = self.task.module.env_step_packed
-        announce_compile(self.task.module, "env_step_packed", what=f"the {self.task.vehicle.name}'s env step")
+        with compiling(self.task.module, "env_step_packed", what=f"the {self.task.vehicle.name}'s env step"):
+            self._step_packed.compile((TABLE,))  # here, not at the first step: its wait is announced
 
     def start(
         self,
@@ -296,7 +297,8 @@ class ShardedStep:
         self._tables = np.zeros((0, 0), dtype=np.int64)
         self._step = batches[0].task.module.env_step_shards
         task = batches[0].task
-        announce_compile(task.module, "env_step_shards", what=f"the {task.vehicle.name}'s threaded env step")
+        with compiling(task.module, "env_step_shards", what=f"the {task.vehicle.name}'s threaded env step"):
+            self._step.compile((TABLES, TABLE))
 
     def step(self) -> None:
         """One control period of every batch (as :meth:`EnvBatch.step` on each)."""

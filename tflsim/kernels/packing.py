@@ -26,6 +26,9 @@ import numpy as np
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
+#: numba's types of a packed table (the wrappers' one argument) and of tables a row each: to compile
+#: a wrapper before its first call.
+TABLE, TABLES = types.int64[::1], types.int64[:, ::1]
 #: Array kinds: ``"<dtype>_<ndim>"``.
 DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "b1": np.bool_}
 #: PathData's arrays (params .. sample_xy) in its order, then its int (closed) and its floats.

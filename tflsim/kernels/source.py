@@ -15,11 +15,15 @@ process loads it instead of compiling again.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib.util
 import inspect
 import logging
 import sys
+import threading
+import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numba
@@ -166,10 +170,28 @@ def generated(spec: VehicleSpec, relative_degree: int | None = None):
 _LOG = logging.getLogger("tflsim.kernels")
 
 
-def announce_compile(module, function: str, *, what: str) -> None:
-    """Log (at INFO, on the ``tflsim.kernels`` logger; the command line prints it) that ``function``
-    of the generated ``module`` is compiled now, where numba's cache beside it has none of it:
-    a vehicle's first use waits for it."""
+@contextlib.contextmanager
+def compiling(module, function: str, *, what: str, every: float = 10.0) -> Iterator[None]:
+    """Inside: where numba's cache beside the generated ``module`` has none of its ``function``,
+    the compile a vehicle's first use waits for is announced (INFO on the ``tflsim.kernels``
+    logger, which the command line prints), then how long it has taken every ``every`` s, then
+    that it is done. Where the cache has it, nothing is said."""
     folder = Path(module.__file__).parent
-    if not any((folder / "__pycache__").glob(f"{module.__name__}.{function}-*.nbi")):
-        _LOG.info("compiling %s for its first use (kept in %s: later runs load it)", what, folder)
+    if any((folder / "__pycache__").glob(f"{module.__name__}.{function}-*.nbi")):
+        yield
+        return
+    _LOG.info("compiling %s for its first use (kept in %s: later runs load it)", what, folder)
+    start, done = time.perf_counter(), threading.Event()
+
+    def tell() -> None:
+        while not done.wait(every):
+            _LOG.info("still compiling %s: %.0f s so far", what, time.perf_counter() - start)
+
+    teller = threading.Thread(target=tell, name="tflsim-compile-progress", daemon=True)
+    teller.start()
+    try:
+        yield
+    finally:
+        done.set()
+        teller.join()
+    _LOG.info("compiled %s in %.0f s", what, time.perf_counter() - start)
