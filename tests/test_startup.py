@@ -391,3 +391,16 @@ def test_a_compile_is_announced_with_its_progress_and_a_cached_one_is_not(tmp_pa
     with caplog.at_level(logging.INFO, logger="tflsim.kernels"), progress:
         time.sleep(0.2)
     assert caplog.records == []
+
+
+def test_a_function_this_process_has_compiled_is_not_announced(tmp_path, caplog):
+    import logging
+    import types
+
+    from tflsim.kernels.source import compiling
+
+    loaded = types.SimpleNamespace(overloads={("table",): "entry"})  # as a numba dispatcher with one compile
+    module = types.SimpleNamespace(__file__=str(tmp_path / "m.py"), __name__="m", run_packed=loaded)
+    with caplog.at_level(logging.INFO, logger="tflsim.kernels"), compiling(module, "run_packed", what="it"):
+        pass
+    assert caplog.records == []

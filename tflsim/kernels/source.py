@@ -175,9 +175,10 @@ def compiling(module, function: str, *, what: str, every: float = 10.0) -> Itera
     """Inside: where numba's cache beside the generated ``module`` has none of its ``function``,
     the compile a vehicle's first use waits for is announced (INFO on the ``tflsim.kernels``
     logger, which the command line prints), then how long it has taken every ``every`` s, then
-    that it is done. Where the cache has it, nothing is said."""
+    that it is done. Where this process has it already or the cache has it, nothing is said."""
     folder = Path(module.__file__).parent
-    if any((folder / "__pycache__").glob(f"{module.__name__}.{function}-*.nbi")):
+    loaded = getattr(getattr(module, function, None), "overloads", None)  # a numba dispatcher's
+    if loaded or any((folder / "__pycache__").glob(f"{module.__name__}.{function}-*.nbi")):
         yield
         return
     _LOG.info("compiling %s for its first use (kept in %s: later runs load it)", what, folder)
