@@ -127,8 +127,9 @@ def test_a_second_run_derives_nothing_and_a_run_without_recording_imports_no_rer
 
 
 def test_a_compiled_run_loads_neither_an_opengl_backend_nor_scipy_linalg():
-    """The console script disables MuJoCo's OpenGL backend and numba's BLAS probe (scipy.linalg)
-    for its own process; the numbers are those of the same run in a process that has both."""
+    """The console script disables MuJoCo's OpenGL backend for its own process, and numba's BLAS
+    probe (scipy.linalg) waits for a compile that reads it; the numbers are those of the same run
+    in a process with an OpenGL backend."""
     argv = ("run", "car", "indy", "--duration", "5", "--out", "")  # long enough for the compiled loop
     modules_imported_by(*argv)  # compiles the loop, or loads it from the cache
     modules = modules_imported_by(*argv)
