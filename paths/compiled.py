@@ -18,6 +18,7 @@ import math
 from typing import NamedTuple
 
 import numba
+import numba.core.options
 import numpy as np
 from numba.extending import register_jitable
 
@@ -27,6 +28,16 @@ from paths.path import Path
 from paths.polynomial import PolynomialPath
 
 POLYNOMIAL, CIRCLE, SINE = 0, 1, 2
+
+#: numba's options for compiled code that allocates nothing: without its reference counting (its
+#: private, long-standing option ``_nrt``), which would count every array argument and every view
+#: (``x[i]``) at each use. Where numba lacks the option, the counting stays (the same numbers, slower).
+NO_REFCOUNT = {"_nrt": False} if hasattr(numba.core.options.DefaultOptions, "_nrt") else {}
+#: The options of a small helper of the loops: a function of its own that LLVM inlines into each
+#: caller (``forceinline``), so numba types and lowers it once per process, not again at each call
+#: site as its own inlining (``inline="always"``) does; that copying made up much of a vehicle's
+#: first compile. numba's inlining stays only for functions that take a function as an argument.
+INLINED = {"nogil": True, "forceinline": True, **NO_REFCOUNT}
 
 
 class PathData(NamedTuple):
@@ -104,7 +115,7 @@ def path_data(path: Path) -> PathData:
     )
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def _polynomial2(p, u, seg):
     # Indexed in place: a view (p.coefficients[seg]) would cost its reference counting.
     c = p.coefficients
@@ -121,7 +132,7 @@ def _polynomial2(p, u, seg):
     return px, py, dx, dy, 2.0 * ddx, 2.0 * ddy
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def _circle2(p, u, seg):
     r = p.params[2]
     w = p.params[3] / r
@@ -130,14 +141,14 @@ def _circle2(p, u, seg):
     return p.params[0] + r * c, p.params[1] + r * s, -r * w * s, r * w * c, -r * w * w * c, -r * w * w * s
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def _sine2(p, u, seg):
     a, w = p.params[0], p.params[1]
     c, s = math.cos(u / w), math.sin(u / w)
     return u, a * c, 1.0, -a / w * s, 0.0, -a / (w * w) * c
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def eval2(p, u, seg):
     """(x, y, x', y', x'', y'') at ``u`` in ``seg``: the paths' :meth:`Path.eval2`."""
     if p.kind == POLYNOMIAL:
@@ -147,7 +158,7 @@ def eval2(p, u, seg):
     return _sine2(p, u, seg)
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def eval3(p, u, seg):
     """(x', y', x'', y'', x''', y''') at ``u`` in ``seg``: the derivatives of the paths' ``_eval3``."""
     if p.kind == POLYNOMIAL:
@@ -169,12 +180,13 @@ def eval3(p, u, seg):
 
 
 # Functions holding code of paths/projection.py are not cached here: numba's cache would not notice
-# that file change. They are inlined into the generated modules, whose key covers it
-# (tflsim.kernels.closed_loop.generated); called from Python (tests) they compile afresh.
+# that file change. They are compiled into the generated modules' kernels, whose key covers it
+# (tflsim.kernels.source.generated); called from Python (tests) they compile afresh. The two that
+# take a function as an argument are inlined by numba (a function argument is not cacheable).
 _newton_steps = numba.njit(nogil=True, inline="always")(projection.newton_steps)
-_beyond = numba.njit(nogil=True, inline="always")(projection.beyond)
-_signed_distance = numba.njit(nogil=True, inline="always")(projection.signed_distance)
-travelled = numba.njit(nogil=True, inline="always")(projection.travelled)
+_beyond = numba.njit(**INLINED)(projection.beyond)
+_signed_distance = numba.njit(**INLINED)(projection.signed_distance)
+travelled = numba.njit(**INLINED)(projection.travelled)
 _bracketed_steps = numba.njit(nogil=True, inline="always")(projection.bracketed_steps)
 # What bracketed_steps calls, compiled where it is compiled (inlined: distance_slope takes a function).
 # canonical not inlined in numba IR: its inlining warns of the branches that reassign u and seg.
@@ -183,7 +195,7 @@ register_jitable(inline="always")(projection.sample_bracket)
 register_jitable(inline="always")(projection.distance_slope)
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def segment_of(breaks, u):
     """The segment holding ``u``: ``bisect_right(breaks, u) - 1``, clamped to the segments."""
     lo, hi = 0, len(breaks)
@@ -204,7 +216,7 @@ def eval2_at(p, u):
     return eval2(p, u, segment_of(p.breaks, u))
 
 
-@numba.njit(nogil=True, inline="always")  # not cached: see _newton_steps
+@numba.njit(nogil=True, **NO_REFCOUNT)  # not cached: see _newton_steps; rare, so a call
 def cold_project(p, y1, y2):
     """:func:`paths.projection.cold_project` (the same numbers): (u, segment, signed distance,
     at_end, found). The samples near ``(y1, y2)`` are found by looking at each (a few thousand
@@ -260,27 +272,18 @@ def cold_project(p, y1, y2):
     return u, seg, _signed_distance(y1, y2, x, yy, dx, dy, at_end), at_end, True
 
 
-@numba.njit(nogil=True, inline="always")  # not cached: see _newton_steps
+@numba.njit(**INLINED)  # not cached: see _newton_steps
 def newton(p, y1, y2, u, seg):
     """:func:`paths.projection.newton`: (u, segment, signed distance, at_end, converged)."""
-    # One Newton loop per kind: the kind's branch inside the loop would be taken at every iteration.
-    if p.kind == POLYNOMIAL:
-        u, seg, at_end, converged, x, yy, dx, dy = _newton_steps(
-            _polynomial2, p, p.breaks, p.closed, p.period, y1, y2, u, seg
-        )
-    elif p.kind == CIRCLE:
-        u, seg, at_end, converged, x, yy, dx, dy = _newton_steps(
-            _circle2, p, p.breaks, p.closed, p.period, y1, y2, u, seg
-        )
-    else:
-        u, seg, at_end, converged, x, yy, dx, dy = _newton_steps(
-            _sine2, p, p.breaks, p.closed, p.period, y1, y2, u, seg
-        )
+    # One loop, the kind's branch inside it (in eval2): numba inlines the loop here, and its compile
+    # grows with the code (one loop per kind tripled it); the branch never changes within the loop
+    # and costs nothing measurable.
+    u, seg, at_end, converged, x, yy, dx, dy = _newton_steps(eval2, p, p.breaks, p.closed, p.period, y1, y2, u, seg)
     at_end = at_end and _beyond(y1, y2, x, yy, dx, dy)
     return u, seg, _signed_distance(y1, y2, x, yy, dx, dy, at_end), at_end, converged
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def interval_of(table, value):
     """``j`` of the interval ``table[j] <= value < table[j + 1]`` of the increasing, near-uniform
     ``table`` (clamped to the first and last), as ``searchsorted(side="right") - 1``: from the
@@ -296,7 +299,7 @@ def interval_of(table, value):
     return j
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def s_at(p, u, seg):
     """:meth:`Path.s_at`: arc length (m) at ``u`` in segment ``seg``, in [0, length) on a closed path."""
     table = p.table_u
@@ -313,7 +316,7 @@ def s_at(p, u, seg):
     return s - p.length if p.closed and s >= p.length else s
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def arc_in_table(p, u, j):
     """:meth:`Path._s_in_table`: arc length (m) at ``u`` in table interval ``j`` (Clenshaw on its
     Chebyshev series)."""
@@ -366,7 +369,7 @@ def frames_at(p, s, out):
 FOOT_U, FOOT_SEGMENT, FOOT_DISTANCE, FOOT_AT_END, FOOT_S, FOOT_FOUND = range(6)
 
 
-@numba.njit(nogil=True, inline="always")  # not cached: see _newton_steps
+@numba.njit(nogil=True, **NO_REFCOUNT)  # not cached: see _newton_steps; once a reset, so a call
 def project_from_many(p, y, u0, seg0, out):
     """:func:`paths.projection.project_from` of points ``y`` (k, 2), m, from feet ``(u0, seg0)``
     (k,): Newton, else the cold search (at once where ``seg0[i] < 0``: no foot to start from); into
@@ -385,7 +388,7 @@ def project_from_many(p, y, u0, seg0, out):
         out[i, FOOT_S] = s_at(p, u, seg) if found else math.nan
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def second_order_jet(dx, dy, ddx, ddy, d, jet):
     """The first six entries of :func:`distance_jet` (the partials to second order) at a foot whose
     first and second derivatives are ``(dx, dy, ddx, ddy)``, at distance ``d``: fills ``jet[:6]`` and
@@ -403,7 +406,7 @@ def second_order_jet(dx, dy, ddx, ddy, d, jet):
     return kappa, c, q, tx, ty, speed2, c2
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def distance_jet(p, u, seg, d, jet):
     """:meth:`Path.jet` (signed distance) at a foot ``(u, seg)`` at distance ``d``: fills ``jet`` (10,)
     and returns the curvature there (1/m)."""

@@ -32,14 +32,14 @@ KINDS = {"k": "int", "w": "float", "a": "f8_2", "ids": "i4_1", "mask": "b1_1", "
 ARGUMENTS = arguments(target, KINDS)
 
 
-def _compiled(folder):
-    """``target`` and its packed wrapper, in a module file of their own (numba caches beside it)."""
+def _compiled(folder, decorator="@numba.njit(nogil=True, cache=True)"):
+    """``target`` and its packed form, in a module file of their own (numba caches beside it)."""
     source = "\n".join(
         [
             "import numba\nimport numpy as np\nfrom paths.compiled import PathData, eval2",
-            "from tflsim.kernels.packing import as_pointer\n",
+            "from tflsim.kernels.packing import array_at\n",
             "@numba.njit\n" + inspect.getsource(target),
-            unpack_source("target_packed", target, ARGUMENTS),
+            unpack_source("target_packed", target, ARGUMENTS, decorator=decorator),
         ]
     )
     file = folder / "packed_probe.py"
@@ -50,8 +50,11 @@ def _compiled(folder):
     return module.target, module.target_packed
 
 
-def test_a_packed_call_equals_the_direct_call(tmp_path):
-    direct, packed = _compiled(tmp_path)
+# Also without numba's reference counting, as the kernels compile: there a function may not return a
+# new array, so numba.carray cannot rebuild the arrays (it failed to compile so).
+@pytest.mark.parametrize("decorator", ["@numba.njit(nogil=True, cache=True)", "@numba.njit(_nrt=False)"])
+def test_a_packed_call_equals_the_direct_call(tmp_path, decorator):
+    direct, packed = _compiled(tmp_path, decorator)
     rng = np.random.default_rng(0)
     values = {
         "k": 7, "w": 0.25, "a": rng.normal(size=(3, 5)), "ids": np.array([4, -2, 9], dtype=np.int32),

@@ -209,21 +209,26 @@ def test_start_projections_fall_back_to_python_and_refuse_bad_feet():
 
 
 def test_the_loops_cold_fallback_is_pythons_or_leaves_the_vehicle_to_python():
-    # follow_cold, where a warm start failed (compiled loop and env step): Python's cold foot and
-    # progress where the compiled search answers; nothing changed where it declines (handed back).
+    # follow, where the warm start fails (compiled loop and env step; here from no foot, NaN):
+    # Python's cold foot and progress where the compiled search answers; nothing changed but the
+    # output point where it declines (handed back). The car's output point is its position (x1, x2).
     envs = make(2, path="circle:radius=100")
     envs.reset(seed=0)
     task = envs.unwrapped._task
     circle = task.path
-    y = np.array([[60.0, 30.0], [0.0, 0.0]])
-    u_path, seg, dist, at_end = np.zeros(2), np.zeros(2, dtype=np.int64), np.zeros(2), np.zeros(2, dtype=bool)
-    progress, s_last = np.array([5.0, 5.0]), np.array([10.0, 10.0])
-    assert task.module.follow_cold(task.path_data, y, u_path, seg, dist, at_end, progress, s_last, 0)
+    params = np.array(list(task.vehicle.params.values()), dtype=float)
+    u_path, seg, dist, at_end = np.full(2, np.nan), np.zeros(2, dtype=np.int64), np.zeros(2), np.zeros(2, dtype=bool)
+    progress, s_last, y = np.array([5.0, 5.0]), np.array([10.0, 10.0]), np.zeros((2, 2))
+    follow = task.module.follow
+    assert follow(task.path_data, params, np.array([60.0, 30.0, 0.0, 0.0]), y, u_path, seg, dist, at_end, progress,
+                  s_last, 0)  # fmt: skip
     cold = cold_project(circle, 60.0, 30.0)
     assert (u_path[0], seg[0], dist[0], at_end[0]) == (cold.u, cold.segment, cold.distance, cold.at_end)
     assert s_last[0] == cold.s and progress[0] == 5.0 + circle.travelled(10.0, cold.s)
-    assert not task.module.follow_cold(task.path_data, y, u_path, seg, dist, at_end, progress, s_last, 1)
-    assert (u_path[1], dist[1], progress[1], s_last[1]) == (0.0, 0.0, 5.0, 10.0)
+    # The centre: the compiled cold search declines it.
+    assert not follow(task.path_data, params, np.zeros(4), y, u_path, seg, dist, at_end, progress, s_last, 1)
+    assert np.isnan(u_path[1]) and (seg[1], dist[1], progress[1], s_last[1]) == (0, 0.0, 5.0, 10.0)
+    np.testing.assert_array_equal(y, [[60.0, 30.0], [0.0, 0.0]])
 
 
 def _step_in_child(envs, connection):

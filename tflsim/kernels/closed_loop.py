@@ -21,7 +21,7 @@ import math
 
 import numba
 
-from paths.compiled import cold_project, distance_jet, newton, project_from_many, s_at, travelled
+from paths.compiled import INLINED, cold_project, distance_jet, newton, project_from_many, s_at, travelled
 from tflsim.kernels.packing import arguments
 
 # The status codes are the rules' (re-exported: the drivers read them as ``closed_loop.X``).
@@ -56,7 +56,7 @@ def read_state(qpos, qvel, qadr, dadr, S, pos_states, rate_states, rate_joints, 
         x[rate_states[a]] = qvel[dadr[rate_joints[a]]]
 
 
-@numba.njit(nogil=True, cache=True, inline="always")
+@numba.njit(cache=True, **INLINED)
 def saturate(numerator, gain, limit):
     """(u, raw, nan) as :meth:`controllers.base.Controller.saturate` for ``numerator / gain``."""
     if gain != 0.0:
@@ -86,24 +86,20 @@ def servo_targets_of(x, params, u, P, rate_states, rate_joints, timestep, xd, uu
 
 def follow(path, params, x, y, u_path, seg, dist, at_end, progress, s_last, i):
     """Vehicle ``i`` at state ``x`` (n,): its output point into ``y[i]``, the warm projection from its
-    last foot and its progress (as :class:`tflsim.sim.rollout.Rollout`). Returns ``False``, changing
-    nothing but ``y[i]``, when the warm start fails (the caller projects it cold)."""
+    last foot, where that fails the cold search, and its progress (as :class:`tflsim.sim.rollout.Rollout`).
+    Returns ``False``, changing nothing but ``y[i]``, where the cold search needs its Python part
+    (:func:`paths.compiled.cold_project`; the caller hands the vehicle back)."""
     output(x, params, y[i])
     u_new, seg_new, d_new, end_new, converged = newton(path, y[i, 0], y[i, 1], u_path[i], seg[i])
     if not (converged and not end_new and abs(d_new) < path.tube_radius):
-        return False
-    move_foot(path, u_new, seg_new, d_new, end_new, u_path, seg, dist, at_end, progress, s_last, i)
-    return True
-
-
-def follow_cold(path, y, u_path, seg, dist, at_end, progress, s_last, i):
-    """Where :func:`follow`'s warm start failed: the cold search from ``y[i]`` and the progress, as
-    Rollout does. Returns ``False``, changing nothing, where the search needs its Python part
-    (:func:`paths.compiled.cold_project`; the caller hands the vehicle back)."""
-    u_new, seg_new, d_new, end_new, found = cold_search(path, y[i, 0], y[i, 1])
-    if not found:
-        return False
-    move_foot(path, u_new, seg_new, d_new, end_new, u_path, seg, dist, at_end, progress, s_last, i)
+        u_new, seg_new, d_new, end_new, found = cold_search(path, y[i, 0], y[i, 1])
+        if not found:
+            return False
+    # One foot update for both searches: each inlined copy adds to the kernel's compile.
+    u_path[i], seg[i], dist[i], at_end[i] = u_new, seg_new, d_new, end_new
+    s = s_at(path, u_new, seg_new)
+    progress[i] += travelled(s - s_last[i], path.length, path.closed)
+    s_last[i] = s
     return True
 
 
@@ -117,14 +113,6 @@ def project_starts(p, y, u0, seg0, out):
     module, whose key covers paths/projection.py: numba's cache in paths/compiled.py would not
     notice a change there."""
     project_from_many(p, y, u0, seg0, out)
-
-
-def move_foot(path, u_new, seg_new, d_new, end_new, u_path, seg, dist, at_end, progress, s_last, i):
-    """Vehicle ``i``'s new foot (parameter, segment, signed distance, at an end) and its progress."""
-    u_path[i], seg[i], dist[i], at_end[i] = u_new, seg_new, d_new, end_new
-    s = s_at(path, u_new, seg_new)
-    progress[i] += travelled(s - s_last[i], path.length, path.closed)
-    s_last[i] = s
 
 
 def warning_state(mode, warnings, qacc, qvel, dadr):
@@ -330,10 +318,7 @@ def run(
                 if why != RUNNING:
                     status[i], stop_time[i] = why, t
                     continue
-                if not (
-                    follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i)
-                    or follow_cold(path, y, u_path, seg, dist, at_end, progress, s_last, i)
-                ):
+                if not follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i):
                     status[i], cold = NEEDS_COLD, True
                     continue
                 end_within(i, t, path, lap_target, open_target, progress, at_end, s_last, dist, slip_now, x, y,

@@ -23,7 +23,6 @@ from paths.compiled import distance_jet, eval2, interval_of, second_order_jet
 from tflsim.kernels.closed_loop import (
     SITE,
     follow,
-    follow_cold,
     read_state,
     servo_targets_of,
     settle,
@@ -244,10 +243,7 @@ def env_step(
                 if why != RUNNING:
                     code[i], end_time[i] = why, t
                 elif code[i] == RUNNING:  # a foot waiting for the cold search is checked at the period's end
-                    if not (
-                        follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i)
-                        or follow_cold(path, y, u_path, seg, dist, at_end, progress, s_last, i)
-                    ):
+                    if not follow(path, params, x[i], y, u_path, seg, dist, at_end, progress, s_last, i):
                         code[i] = NEEDS_COLD
                     elif not last and not completed(
                         path.closed, path.length, -1.0, open_target[i], progress[i], at_end[i], s_last[i]

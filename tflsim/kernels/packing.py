@@ -5,13 +5,13 @@ numba's dispatcher checks and unboxes every argument of every call (a
 50 arrays outweighs what a one-vehicle environment step computes. Instead, :func:`pack` writes
 the arrays' addresses and shapes into one int64 table (and the float scalars into one float64
 array, itself addressed by the table) once, and :func:`unpack_source` generates a compiled
-wrapper that rebuilds the arrays from the table (``numba.carray``, no copy) and calls the
-target: one argument a call.
+function that rebuilds the arrays from the table (:func:`array_at`, no copy) and runs the
+target's body on them: one argument a call.
 
 The caller keeps the packed arrays alive and repacks after replacing any of them (a table
 holds addresses, not references).
 
-The wrapper binds by position, the caller's values by name: an argument table is therefore
+The packed function binds by position, the caller's values by name: an argument table is therefore
 derived from the target's signature (:func:`arguments`, which takes only the kinds) and checked
 against it where the wrapper is generated (:func:`check_arguments`), so that two parameters of
 one kind cannot trade values unnoticed.
@@ -19,12 +19,15 @@ one kind cannot trade values unnoticed.
 
 from __future__ import annotations
 
+import ast
 import inspect
+import textwrap
 from collections.abc import Callable
 
 import numpy as np
 from numba.core import cgutils, types
 from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
 #: numba's types of a packed table (the wrappers' one argument) and of tables a row each: to compile
 #: a wrapper before its first call.
@@ -86,28 +89,54 @@ def arguments(function: Callable, kinds: dict[str, str]) -> tuple[tuple[str, str
 
 
 @intrinsic
-def as_pointer(typingctx, address):
-    """The ``void *`` at the integer ``address`` (for ``numba.carray``)."""
+def array_at(typingctx, address, shape, dtype):
+    """The C-contiguous array of ``dtype`` and ``shape`` (a tuple of ints) whose data is at the
+    integer ``address``: a view of memory numba does not own (no copy, no reference counting), built
+    in place, so that it also compiles in code without numba's reference counting, where a function
+    (such as ``numba.carray``) may not return a new array."""
+    if not isinstance(shape, types.UniTuple) or not isinstance(dtype, types.NumberClass):
+        return None
+    array_type = types.Array(dtype.instance_type, shape.count, "C")
 
     def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], cgutils.voidptr_t)
+        array = make_array(array_type)(context, builder)
+        itemsize = context.get_abi_sizeof(context.get_data_type(array_type.dtype))
+        shapes = cgutils.unpack_tuple(builder, args[1], shape.count)
+        strides, stride = [], context.get_constant(types.intp, itemsize)
+        for extent in reversed(shapes):  # C order: the last axis moves by one item
+            strides.insert(0, stride)
+            stride = builder.mul(stride, extent)
+        data = builder.inttoptr(args[0], array.data.type)
+        size = context.get_constant(types.intp, itemsize)
+        populate_array(array, data=data, shape=shapes, strides=strides, itemsize=size, meminfo=None)
+        return array._getvalue()
 
-    return types.voidptr(types.int64), codegen
+    return array_type(address, shape, dtype), codegen
 
 
 def _array_source(kind: str, slot: int) -> tuple[str, int]:
     dtype, ndim = kind.split("_")
     shape = "".join(f"table[{slot + 1 + a}], " for a in range(int(ndim)))
-    return f"numba.carray(as_pointer(table[{slot}]), ({shape}), np.{DTYPES[dtype].__name__})", slot + 1 + int(ndim)
+    return f"array_at(table[{slot}], ({shape}), np.{DTYPES[dtype].__name__})", slot + 1 + int(ndim)
 
 
-def unpack_source(name: str, target: Callable, arguments: tuple[tuple[str, str], ...]) -> str:
-    """Source of ``name(table)``: ``target(*arguments)`` rebuilt from :func:`pack`'s table
-    (the module it goes in imports ``numba``, ``numpy as np``, :func:`as_pointer` and ``PathData``,
-    and defines ``target`` under its name, as its template).
+def unpack_source(
+    name: str,
+    target: Callable,
+    arguments: tuple[tuple[str, str], ...],
+    *,
+    decorator: str = "@numba.njit(nogil=True, cache=True)",
+) -> str:
+    """Source of ``name(table)``: the body of ``target`` with its parameters rebuilt from :func:`pack`'s
+    table (the module it goes in imports ``numba``, ``numpy as np``, :func:`array_at`, ``PathData``
+    and whatever ``target``'s body names), compiled with ``decorator``.
+
+    The body is copied, not called: a call of ``target`` would compile it as a function of its own
+    and then again within the caller (LLVM optimises a callee's code once more in each caller), and
+    pass each array field by field.
 
     Args:
-      target: the function called (its template: the table is checked against its signature).
+      target: the function whose body runs (its template: the table is checked against its signature).
       arguments: ``target``'s parameters in order, ``(name, kind)`` (:func:`arguments`); kind ``"int"``,
         ``"float"``, ``"path"`` (a ``PathData``) or an array kind (:data:`DTYPES`, e.g. ``"f8_2"``).
 
@@ -116,13 +145,13 @@ def unpack_source(name: str, target: Callable, arguments: tuple[tuple[str, str],
     """
     check_arguments(target, arguments)
     slot, scalar = 2, 0  # table[0:2]: the scalars' address and count
-    expressions = []
-    for _, kind in arguments:
+    bindings = []
+    for parameter, kind in arguments:
         if kind == "int":
-            expressions.append(f"table[{slot}]")
+            expression = f"table[{slot}]"
             slot += 1
         elif kind == "float":
-            expressions.append(f"scalars[{scalar}]")
+            expression = f"scalars[{scalar}]"
             scalar += 1
         elif kind == "path":
             parts = [f"table[{slot}]"]
@@ -132,15 +161,19 @@ def unpack_source(name: str, target: Callable, arguments: tuple[tuple[str, str],
                 parts.append(source)
             parts += [f"table[{slot}]", *(f"scalars[{scalar + k}]" for k in range(_PATH_FLOATS))]
             slot, scalar = slot + 1, scalar + _PATH_FLOATS
-            expressions.append(f"PathData({', '.join(parts)})")
+            expression = f"PathData({', '.join(parts)})"
         else:
-            source, slot = _array_source(kind, slot)
-            expressions.append(source)
-    body = "".join(f"        {expression},\n" for expression in expressions)
+            expression, slot = _array_source(kind, slot)
+        bindings.append(f"    {parameter} = {expression}\n")
+    (function,) = ast.parse(textwrap.dedent(inspect.getsource(target))).body
+    body = function.body
+    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+        body = body[1:]  # the docstring
+    statements = "".join(textwrap.indent(ast.unparse(statement), "    ") + "\n" for statement in body)
     return (
-        f"@numba.njit(nogil=True, cache=True)\ndef {name}(table):\n"
-        f"    scalars = numba.carray(as_pointer(table[0]), (table[1],), np.float64)\n"
-        f"    return {target.__name__}(\n{body}    )\n"
+        f"{decorator}\ndef {name}(table):\n"
+        f"    scalars = array_at(table[0], (table[1],), np.float64)\n"
+        f"{''.join(bindings)}{statements}"
     )
 
 

@@ -26,30 +26,27 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-import numba
-import numba.core.options
-
 from controllers.numeric_law import law_digest
 from models.spec import VehicleSpec
 from paths import compiled as paths_compiled
 from paths import projection
+from paths.compiled import NO_REFCOUNT
 from tflsim.atomic import write_text_atomic
 from tflsim.cache import cache_folder, digest, sources, versions
 from tflsim.kernels import closed_loop, env_step, packing
 from tflsim.kernels.packing import unpack_source
 from tflsim.sim import rules
 
-# The loops compile without numba's reference counting (its private, long-standing option ``_nrt``):
-# they allocate nothing, and with it every array argument of every inlined helper and every view
-# (``x[i]``) is counted at each call, a large share of the env step's time. Where numba lacks the
-# option they compile with the counting (the same numbers, slower).
+# The loops compile without numba's reference counting (paths.compiled.NO_REFCOUNT): they allocate
+# nothing, and with it every array argument of every helper and every view (``x[i]``) is counted at
+# each call, a large share of the env step's time.
+_OPTIONS = "".join(f", {k}={v!r}" for k, v in NO_REFCOUNT.items())
 #: Functions of the generated module that are calls of their own (not inlined).
 _CALL_JIT = "@numba.njit(nogil=True, cache=True)\n"
-_LOOP_JIT = "@numba.njit(nogil=True, cache=True{})\n".format(
-    ", _nrt=False" if hasattr(numba.core.options.DefaultOptions, "_nrt") else ""
-)
-#: The vehicle's own functions and the helpers, inlined into the kernels.
-_INLINE_JIT = '@numba.njit(nogil=True, cache=True, inline="always")\n'
+_LOOP_JIT = f"@numba.njit(nogil=True, cache=True{_OPTIONS})\n"
+#: The vehicle's own functions and the helpers: inlined into the kernels by LLVM
+#: (paths.compiled.INLINED), each compiled once a process.
+_INLINE_JIT = f"@numba.njit(nogil=True, cache=True, forceinline=True{_OPTIONS})\n"
 
 
 def _constants(module) -> list[str]:
@@ -91,7 +88,7 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
         f"from tflsim.kernels.closed_loop import {', '.join(own)}, saturate",
         f"from tflsim.kernels.env_step import {', '.join(sorted(set(_constants(env)) - set(own) - set(codes)))}",
         "from tflsim.kernels.mujoco_c import mj_step_external as mj_step",
-        "from tflsim.kernels.packing import as_pointer\n",
+        "from tflsim.kernels.packing import array_at\n",
         f"R = {law_info.relative_degree}\nJET = {len(jet)}\nJET_XI = {jet_xi}",
         f"N = {len(spec.state_names)}\nK = {len(spec.joint_positions)}",
         f"NPOS = {len(spec.state_names) - len(spec.rate_states)}\nNRATE = {len(spec.rate_states)}\n",
@@ -111,9 +108,7 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
                 rules.step_reward,
                 loop.read_state,
                 loop.servo_targets_of,
-                loop.move_foot,
                 loop.follow,
-                loop.follow_cold,
                 loop.warning_state,
                 loop.settle,
                 loop.write_row,
@@ -122,9 +117,8 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
             )
         ),
         *(jit + inspect.getsource(f) for f in (env.log_row, env.score, env.observe, env.step_time, env.report_row)),
-        *(_LOOP_JIT + inspect.getsource(f) for f in (loop.run, env.env_step)),
-        unpack_source("run_packed", loop.run, loop.RUN_ARGUMENTS),
-        unpack_source("env_step_packed", env.env_step, env.ARGUMENTS),
+        unpack_source("run_packed", loop.run, loop.RUN_ARGUMENTS, decorator=_LOOP_JIT.strip()),
+        unpack_source("env_step_packed", env.env_step, env.ARGUMENTS, decorator=_LOOP_JIT.strip()),
         "@numba.njit(nogil=True, cache=True, parallel=True)\n" + inspect.getsource(env.env_step_shards),
     ]
     return "\n".join(parts)
