@@ -216,6 +216,13 @@ def eval2_at(p, u):
     return eval2(p, u, segment_of(p.breaks, u))
 
 
+@numba.njit(**INLINED)  # not cached: see _newton_steps
+def _bracketed_at(p, y1, y2, lo, hi, u):
+    # bracketed_steps inlined by numba here (it takes a function), not into cold_project, whose
+    # compile grows with the code numba copies into it.
+    return _bracketed_steps(eval2_at, p, y1, y2, lo, hi, u)
+
+
 @numba.njit(nogil=True, **NO_REFCOUNT)  # not cached: see _newton_steps; rare, so a call
 def cold_project(p, y1, y2):
     """:func:`paths.projection.cold_project` (the same numbers): (u, segment, signed distance,
@@ -252,7 +259,7 @@ def cold_project(p, y1, y2):
                 if d2_wrapped <= within and not d2 <= d2_wrapped:
                     continue
             lo, hi = projection.sample_bracket(sample_u, i, p.closed, p.period)
-            u, dist2, _, _, settled = _bracketed_steps(eval2_at, p, y1, y2, lo, hi, sample_u[i])
+            u, dist2, _, _, settled = _bracketed_at(p, y1, y2, lo, hi, sample_u[i])
             if not settled:
                 return 0.0, 0, math.nan, False, False
             if not started or dist2 < best2:

@@ -30,7 +30,7 @@ from controllers.numeric_law import law_digest
 from models.spec import VehicleSpec
 from paths import compiled as paths_compiled
 from paths import projection
-from paths.compiled import NO_REFCOUNT
+from paths.compiled import INLINED, NO_REFCOUNT
 from tflsim.atomic import write_text_atomic
 from tflsim.cache import cache_folder, digest, sources, versions
 from tflsim.kernels import closed_loop, env_step, packing
@@ -44,9 +44,9 @@ _OPTIONS = "".join(f", {k}={v!r}" for k, v in NO_REFCOUNT.items())
 #: Functions of the generated module that are calls of their own (not inlined).
 _CALL_JIT = "@numba.njit(nogil=True, cache=True)\n"
 _LOOP_JIT = f"@numba.njit(nogil=True, cache=True{_OPTIONS})\n"
-#: The vehicle's own functions and the helpers: inlined into the kernels by LLVM
-#: (paths.compiled.INLINED), each compiled once a process.
-_INLINE_JIT = f"@numba.njit(nogil=True, cache=True, forceinline=True{_OPTIONS})\n"
+#: The vehicle's own functions and the helpers: compiled as paths.compiled.INLINED (inlined into the
+#: kernels by LLVM, each compiled once a process), and cached.
+_INLINE_JIT = f"@numba.njit(cache=True{''.join(f', {k}={v!r}' for k, v in INLINED.items())})\n"
 
 
 def _constants(module) -> list[str]:
