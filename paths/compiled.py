@@ -36,7 +36,8 @@ NO_REFCOUNT = {"_nrt": False} if hasattr(numba.core.options.DefaultOptions, "_nr
 #: The options of a small helper of the loops: a function of its own that LLVM inlines into each
 #: caller (``forceinline``), so numba types and lowers it once per process, not again at each call
 #: site as its own inlining (``inline="always"``) does; that copying made up much of a vehicle's
-#: first compile. numba's inlining stays only for functions that take a function as an argument.
+#: first compile. numba's inlining stays only for the functions that take a function as an argument
+#: (and the small step they call), a function argument being uncacheable.
 INLINED = {"nogil": True, "forceinline": True, **NO_REFCOUNT}
 
 

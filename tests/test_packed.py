@@ -8,9 +8,9 @@ import pytest
 
 from models import get_vehicle
 from paths import get_path
-from paths.compiled import eval2, path_data
+from paths.compiled import NO_REFCOUNT, eval2, path_data
 from tflsim.kernels import closed_loop, env_step
-from tflsim.kernels.packing import arguments, check_arguments, pack, unpack_source
+from tflsim.kernels.packing import RESERVED, arguments, check_arguments, pack, unpack_source
 from tflsim.kernels.source import loop_source
 
 
@@ -52,7 +52,11 @@ def _compiled(folder, decorator="@numba.njit(nogil=True, cache=True)"):
 
 # Also without numba's reference counting, as the kernels compile: there a function may not return a
 # new array, so numba.carray cannot rebuild the arrays (it failed to compile so).
-@pytest.mark.parametrize("decorator", ["@numba.njit(nogil=True, cache=True)", "@numba.njit(_nrt=False)"])
+@pytest.mark.parametrize(
+    "decorator",
+    ["@numba.njit(nogil=True, cache=True)", f"@numba.njit({', '.join(f'{k}={v!r}' for k, v in NO_REFCOUNT.items())})"],
+    ids=["counted", "no reference counting"],
+)
 def test_a_packed_call_equals_the_direct_call(tmp_path, decorator):
     direct, packed = _compiled(tmp_path, decorator)
     rng = np.random.default_rng(0)
@@ -125,7 +129,7 @@ def test_an_argument_table_that_disagrees_with_its_signature_is_refused(kinds, m
 def test_each_kernels_argument_table_agrees_with_its_signature(kernel, table):
     check_arguments(kernel, table)
     assert [name for name, _ in table] == list(inspect.signature(kernel).parameters)
-    # The check sees two arrays of one kind swapped, which pack and the wrapper would bind silently.
+    # The check sees two arrays of one kind swapped: the table must list the signature's order.
     with pytest.raises(ValueError, match="disagrees with its signature"):
         check_arguments(kernel, _swapped(table, "qpos", "qvel"))
 
@@ -136,3 +140,13 @@ def test_code_generation_refuses_a_kernel_table_that_disagrees_with_its_signatur
     monkeypatch.setattr(module, table, _swapped(getattr(module, table), "u_path", "dist"))
     with pytest.raises(ValueError, match=r"at position \d+ it has 'dist' where the signature has 'u_path'"):
         loop_source(get_vehicle("unicycle").spec)
+
+
+@pytest.mark.parametrize("name", sorted(RESERVED))
+def test_a_parameter_named_as_the_packed_functions_own_names_is_refused(name):
+    # The packed function binds ``table``, ``scalars`` and reads the helpers before the body runs: a
+    # parameter of one of these names would take the wrong value silently.
+    namespace = {}
+    exec(f"def clashing(k, {name}):\n    return k\n", namespace)
+    with pytest.raises(ValueError, match=f"parameter\\(s\\) \\['{name}'\\] would shadow"):
+        unpack_source("clashing_packed", namespace["clashing"], (("k", "int"), (name, "f8_1")))

@@ -226,8 +226,9 @@ def run(
     Work space: ``x`` (N, n), ``u`` (N,), ``work`` (at least 13 + R + n).
     Returns the next step to run (before ``k_stop`` when a vehicle needs Python's cold search).
 
-    Called packed (``run_packed``, :mod:`tflsim.kernels.packing`): its arrays are then views numba does not
-    own, and views of them (``x[i]``, ``tg[i]``, ``rows[slot, i]``) cost no reference counting.
+    Compiled packed (``run_packed``, :mod:`tflsim.kernels.packing`): this body on arrays rebuilt from one
+    table, views numba does not own, whose views (``x[i]``, ``tg[i]``, ``rows[slot, i]``) cost no
+    reference counting.
     """
     count, n = qadr.shape[0], P.shape[1]
     jet, out, xd, uu = work[:10], work[10 : 12 + R], work[12 + R : 12 + R + n], work[12 + R + n : 13 + R + n]

@@ -2,9 +2,10 @@
 observation of N sub-environments in one call (:class:`tflsim.kernels.env_batch.EnvBatch` drives it).
 
 Like :func:`tflsim.kernels.closed_loop.run`, :func:`env_step` is a template:
-:func:`tflsim.kernels.source.loop_source` copies them into each vehicle's generated module,
-where ``law``, ``transverse`` (xi alone), ``xdot``, ``output``, ``output_velocity`` and ``mj_step``
-are the vehicle's own, with a packed wrapper each (:mod:`tflsim.kernels.packing`) so that a call costs one argument.
+:func:`tflsim.kernels.source.loop_source` copies its body into each vehicle's generated module as
+``env_step_packed``, its arguments rebuilt from one table (:mod:`tflsim.kernels.packing`) so that a
+call costs one argument, where ``law``, ``transverse`` (xi alone), ``xdot``, ``output``,
+``output_velocity`` and ``mj_step`` are the vehicle's own.
 
 They repeat :meth:`tflsim.envs.env.PathFollowingEnv.step` on :class:`tflsim.sim.rollout.Rollout` (tests
 compare them): the row logged before the step, the servo slip and MuJoCo's warnings, the warm
@@ -258,8 +259,7 @@ def env_step(
                 pending[i] = False  # the caller projects it cold, then finishes it (flags[FINISH] = 1)
                 cold += 1
     scored = flags[FINISH] != 2
-    # One loop concludes both a step and a hand-back: its calls inline (numba cannot inline a call of
-    # over 30 arguments, which CPython compiles as f(*args), and such a call would outweigh the work it does).
+    # One loop concludes both a step and a hand-back: each helper it calls is compiled into the kernel once.
     for i in range(count):
         if not pending[i]:
             continue

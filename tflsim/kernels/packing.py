@@ -11,10 +11,11 @@ target's body on them: one argument a call.
 The caller keeps the packed arrays alive and repacks after replacing any of them (a table
 holds addresses, not references).
 
-The packed function binds by position, the caller's values by name: an argument table is therefore
-derived from the target's signature (:func:`arguments`, which takes only the kinds) and checked
-against it where the wrapper is generated (:func:`check_arguments`), so that two parameters of
-one kind cannot trade values unnoticed.
+The table's slots follow the argument table's order, in :func:`pack` and in the packed function
+alike; the argument table is derived from the target's signature (:func:`arguments`, which takes
+only the kinds) and checked against it where the packed function is generated
+(:func:`check_arguments`), so that every parameter is bound once, with a known kind, and the two
+lists read in one order.
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ from numba.core import cgutils, types
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
 
-#: numba's types of a packed table (the wrappers' one argument) and of tables a row each: to compile
-#: a wrapper before its first call.
+#: numba's types of a packed table (a packed function's one argument) and of tables a row each: to
+#: compile a packed function before its first call.
 TABLE, TABLES = types.int64[::1], types.int64[:, ::1]
 #: Array kinds: ``"<dtype>_<ndim>"``.
 DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "b1": np.bool_}
@@ -38,10 +39,13 @@ DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "b1": np.bool_}
 _PATH_ARRAYS = ("f8_1", "f8_1", "f8_3", "f8_1", "f8_1", "f8_2", "i8_1", "i8_1", "f8_1", "f8_2")
 _PATH_FLOATS = 4  # period, length, tube_radius, max_spacing
 _SCALAR_KINDS = ("int", "float", "path")
+#: Names a packed function binds or reads before the target's body runs: no parameter may take one.
+RESERVED = frozenset({"table", "scalars", "array_at", "np", "numba", "PathData"})
 
 
 def _parameters(function: Callable) -> list[str]:
-    """``function``'s parameter names in order; each must be positional (the wrapper passes them so)."""
+    """``function``'s parameter names in order; each must be a plain positional one (a packed
+    function binds each, with no defaults, keywords or ``*args``)."""
     parameters = inspect.signature(function).parameters.values()
     loose = [p.name for p in parameters if p.kind is not inspect.Parameter.POSITIONAL_OR_KEYWORD]
     if loose:
@@ -94,19 +98,27 @@ def array_at(typingctx, address, shape, dtype):
     integer ``address``: a view of memory numba does not own (no copy, no reference counting), built
     in place, so that it also compiles in code without numba's reference counting, where a function
     (such as ``numba.carray``) may not return a new array."""
-    if not isinstance(shape, types.UniTuple) or not isinstance(dtype, types.NumberClass):
-        return None
+    if not (
+        isinstance(address, types.Integer)
+        and isinstance(shape, types.UniTuple)
+        and isinstance(shape.dtype, types.Integer)
+        and isinstance(dtype, types.NumberClass)
+    ):
+        return None  # numba then names the types it was given
     array_type = types.Array(dtype.instance_type, shape.count, "C")
 
     def codegen(context, builder, signature, args):
         array = make_array(array_type)(context, builder)
         itemsize = context.get_abi_sizeof(context.get_data_type(array_type.dtype))
-        shapes = cgutils.unpack_tuple(builder, args[1], shape.count)
+        shapes = [
+            context.cast(builder, extent, shape.dtype, types.intp)
+            for extent in cgutils.unpack_tuple(builder, args[1], shape.count)
+        ]
         strides, stride = [], context.get_constant(types.intp, itemsize)
         for extent in reversed(shapes):  # C order: the last axis moves by one item
             strides.insert(0, stride)
             stride = builder.mul(stride, extent)
-        data = builder.inttoptr(args[0], array.data.type)
+        data = builder.inttoptr(context.cast(builder, args[0], address, types.intp), array.data.type)
         size = context.get_constant(types.intp, itemsize)
         populate_array(array, data=data, shape=shapes, strides=strides, itemsize=size, meminfo=None)
         return array._getvalue()
@@ -141,9 +153,16 @@ def unpack_source(
         ``"float"``, ``"path"`` (a ``PathData``) or an array kind (:data:`DTYPES`, e.g. ``"f8_2"``).
 
     Raises:
-      ValueError: ``arguments`` disagrees with ``target``'s signature (:func:`check_arguments`).
+      ValueError: ``arguments`` disagrees with ``target``'s signature (:func:`check_arguments`), or
+        a parameter has a name the packed function itself uses (:data:`RESERVED`).
     """
     check_arguments(target, arguments)
+    clashes = [parameter for parameter, _ in arguments if parameter in RESERVED]
+    if clashes:
+        raise ValueError(
+            f"{target.__name__}: parameter(s) {clashes} would shadow the packed function's own names "
+            f"{sorted(RESERVED)}; rename them"
+        )
     slot, scalar = 2, 0  # table[0:2]: the scalars' address and count
     bindings = []
     for parameter, kind in arguments:
@@ -167,7 +186,7 @@ def unpack_source(
         bindings.append(f"    {parameter} = {expression}\n")
     (function,) = ast.parse(textwrap.dedent(inspect.getsource(target))).body
     body = function.body
-    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+    if body and isinstance(body[0], ast.Expr) and isinstance(getattr(body[0].value, "value", None), str):
         body = body[1:]  # the docstring
     statements = "".join(textwrap.indent(ast.unparse(statement), "    ") + "\n" for statement in body)
     return (
@@ -199,7 +218,7 @@ def as_kind(kind: str, value) -> np.ndarray:
 
 
 def pack(arguments: tuple[tuple[str, str], ...], values: dict) -> tuple[np.ndarray, np.ndarray]:
-    """(table, scalars) for the wrapper of :func:`unpack_source` from ``values`` by name: the wrapper
+    """(table, scalars) for the packed function of :func:`unpack_source` from ``values`` by name: it
     takes ``table``, which holds the address of ``scalars`` (keep both alive).
 
     Raises:

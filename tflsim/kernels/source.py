@@ -7,8 +7,9 @@ closed loop's, :func:`tflsim.kernels.closed_loop.run`, and the environments' ste
 template modules and neither imports it, so the templates form no import circle.
 
 The vehicle's law, twin and output are sympy expressions printed as numba functions into a
-generated module together with the templates' source and the packing wrappers
-(:mod:`tflsim.kernels.packing`; each argument table is checked against its kernel's signature here);
+generated module together with the templates' helpers and the packed kernels, the templates'
+bodies with their arguments rebuilt from one table (:mod:`tflsim.kernels.packing`; each argument
+table is checked against its kernel's signature here);
 numba caches its machine code beside that module, in the user's cache folder, so a later
 process loads it instead of compiling again.
 """
@@ -37,16 +38,21 @@ from tflsim.kernels import closed_loop, env_step, packing
 from tflsim.kernels.packing import unpack_source
 from tflsim.sim import rules
 
-# The loops compile without numba's reference counting (paths.compiled.NO_REFCOUNT): they allocate
+
+def _jit(**options) -> str:
+    """The decorator line compiling a function of the generated module with numba's ``options``."""
+    return f"@numba.njit({', '.join(f'{k}={v!r}' for k, v in options.items())})"
+
+
+#: Functions of the generated module that are calls of their own (not inlined).
+_CALL_JIT = _jit(nogil=True, cache=True)
+# The kernels compile without numba's reference counting (paths.compiled.NO_REFCOUNT): they allocate
 # nothing, and with it every array argument of every helper and every view (``x[i]``) is counted at
 # each call, a large share of the env step's time.
-_OPTIONS = "".join(f", {k}={v!r}" for k, v in NO_REFCOUNT.items())
-#: Functions of the generated module that are calls of their own (not inlined).
-_CALL_JIT = "@numba.njit(nogil=True, cache=True)\n"
-_LOOP_JIT = f"@numba.njit(nogil=True, cache=True{_OPTIONS})\n"
+_KERNEL_JIT = _jit(nogil=True, cache=True, **NO_REFCOUNT)
 #: The vehicle's own functions and the helpers: compiled as paths.compiled.INLINED (inlined into the
 #: kernels by LLVM, each compiled once a process), and cached.
-_INLINE_JIT = f"@numba.njit(cache=True{''.join(f', {k}={v!r}' for k, v in INLINED.items())})\n"
+_INLINE_JIT = _jit(cache=True, **INLINED)
 
 
 def _constants(module) -> list[str]:
@@ -56,9 +62,10 @@ def _constants(module) -> list[str]:
 
 
 def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
-    """The generated module for ``spec``: its law, twin and output as numba functions, then
+    """The generated module for ``spec``: its law, twin and output as numba functions, the templates'
+    helpers, then the packed kernels ``run_packed`` and ``env_step_packed`` (the bodies of
     :func:`tflsim.kernels.closed_loop.run` and the environments' :func:`tflsim.kernels.env_step.env_step`
-    (with their packing wrappers, and ``env_step_shards`` for several batches on threads).
+    on arrays rebuilt from one table) and ``env_step_shards`` for several batches on threads.
 
     Raises:
       ValueError: a kernel's argument table disagrees with its signature
@@ -74,7 +81,7 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
     # The environments observe xi alone: the partials it needs (to order r - 1) and no more.
     used = set().union(*(e.free_symbols for e in law_info.xi))
     jet_xi = 1 + max((jet.index(s) for s in used if s in jet), default=0)
-    jit = _INLINE_JIT
+    jit = _INLINE_JIT + "\n"
     codes = _constants(rules)
     own = sorted(set(_constants(closed_loop)) - set(codes))
     loop, env = closed_loop, env_step
@@ -97,7 +104,7 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
         jit + scalar_source("xdot", (*args, [sym.u]), list(sym.f + sym.g * sym.u)),
         jit + scalar_source("output", args, list(sym.h)),
         jit + scalar_source("output_velocity", args, list(sym.h.jacobian(sym.x) * sym.f)),
-        *(_CALL_JIT + inspect.getsource(f) for f in (loop.cold_search, loop.project_starts)),
+        *(_CALL_JIT + "\n" + inspect.getsource(f) for f in (loop.cold_search, loop.project_starts)),
         *(
             jit + inspect.getsource(f)
             for f in (
@@ -117,21 +124,20 @@ def loop_source(spec: VehicleSpec, relative_degree: int | None = None) -> str:
             )
         ),
         *(jit + inspect.getsource(f) for f in (env.log_row, env.score, env.observe, env.step_time, env.report_row)),
-        unpack_source("run_packed", loop.run, loop.RUN_ARGUMENTS, decorator=_LOOP_JIT.strip()),
-        unpack_source("env_step_packed", env.env_step, env.ARGUMENTS, decorator=_LOOP_JIT.strip()),
-        "@numba.njit(nogil=True, cache=True, parallel=True)\n" + inspect.getsource(env.env_step_shards),
+        unpack_source("run_packed", loop.run, loop.RUN_ARGUMENTS, decorator=_KERNEL_JIT),
+        unpack_source("env_step_packed", env.env_step, env.ARGUMENTS, decorator=_KERNEL_JIT),
+        _jit(nogil=True, cache=True, parallel=True) + "\n" + inspect.getsource(env.env_step_shards),
     ]
     return "\n".join(parts)
 
 
 @functools.cache
 def generated(spec: VehicleSpec, relative_degree: int | None = None):
-    """The generated module for ``spec`` (``run`` and ``env_step`` with their packing wrappers
-    ``run_packed`` and ``env_step_packed``, and ``env_step_shards``), written once to the cache
-    folder and imported.
+    """The generated module for ``spec`` (the packed kernels ``run_packed`` and ``env_step_packed``,
+    and ``env_step_shards``), written once to the cache folder and imported.
 
     Its name holds a digest of everything its source is written from (the law's derivation, this
-    module, the templates and the helpers they inline, whose changes numba's cache would not
+    module, the templates and the helpers compiled into them, whose changes numba's cache would not
     notice, and numba's version), so a kept one is imported without deriving anything (no sympy).
     """
     law = law_digest(spec, relative_degree)
