@@ -405,3 +405,37 @@ def test_a_function_this_process_has_compiled_is_not_announced(tmp_path, caplog)
     with caplog.at_level(logging.INFO, logger="tflsim.kernels"), compiling(module, "run_packed", what="it"):
         pass
     assert caplog.records == []
+
+
+def test_a_compile_is_announced_where_numbas_cache_has_none_wherever_that_cache_is(tmp_path, monkeypatch, caplog):
+    """NUMBA_CACHE_DIR moves numba's cache away from the module's __pycache__: what is found there
+    (here a stale index) says nothing of what this process will load."""
+    import importlib.util
+    import logging
+
+    import numba
+
+    from tflsim.kernels.source import compiling
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "numba"))
+    (tmp_path / "tflsim_loop_probe.py").write_text(
+        "import numba\n\n@numba.njit(cache=True)\ndef twice(x):\n    return 2 * x\n"
+    )
+    (tmp_path / "__pycache__").mkdir()
+    (tmp_path / "__pycache__" / "tflsim_loop_probe.twice-4.py311.nbi").write_bytes(b"")
+
+    def fresh_module():
+        spec = importlib.util.spec_from_file_location("tflsim_loop_probe", tmp_path / "tflsim_loop_probe.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+
+    said = []
+    for _ in range(2):  # the second process-like import finds the machine code the first wrote
+        module = fresh_module()
+        caplog.clear()
+        with caplog.at_level(logging.INFO, logger="tflsim.kernels"), compiling(module, "twice", what="it"):
+            assert module.twice(3) == 6
+        said.append([record.getMessage() for record in caplog.records])
+    assert said[0][0].startswith("compiling it for its first use") and str(tmp_path / "numba") in said[0][0]
+    assert said[1] == []

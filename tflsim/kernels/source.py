@@ -170,15 +170,22 @@ def generated(spec: VehicleSpec, relative_degree: int | None = None):
 _LOG = logging.getLogger("tflsim.kernels")
 
 
+def _machine_code_folder(module, dispatcher) -> Path:
+    """Where numba keeps the machine code of ``dispatcher`` (a function of the generated ``module``):
+    its cache's own folder (``NUMBA_CACHE_DIR`` moves it), else ``__pycache__`` beside the module."""
+    folder = getattr(getattr(dispatcher, "_cache", None), "_cache_path", None)  # numba's, private
+    return Path(folder) if folder else Path(module.__file__).parent / "__pycache__"
+
+
 @contextlib.contextmanager
 def compiling(module, function: str, *, what: str, every: float = 10.0) -> Iterator[None]:
-    """Inside: where numba's cache beside the generated ``module`` has none of its ``function``,
+    """Inside: where numba's cache of the generated ``module`` has none of its ``function``,
     the compile a vehicle's first use waits for is announced (INFO on the ``tflsim.kernels``
     logger, which the command line prints), then how long it has taken every ``every`` s, then
     that it is done. Where this process has it already or the cache has it, nothing is said."""
-    folder = Path(module.__file__).parent
-    loaded = getattr(getattr(module, function, None), "overloads", None)  # a numba dispatcher's
-    if loaded or any((folder / "__pycache__").glob(f"{module.__name__}.{function}-*.nbi")):
+    dispatcher = getattr(module, function, None)
+    folder = _machine_code_folder(module, dispatcher)
+    if getattr(dispatcher, "overloads", None) or any(folder.glob(f"{module.__name__}.{function}-*.nbi")):
         yield
         return
     _LOG.info("compiling %s for its first use (kept in %s: later runs load it)", what, folder)
