@@ -17,7 +17,7 @@ import numpy as np
 
 from paths import polynomial
 from paths.polynomial import PolynomialPath, polynomial_pieces
-from paths.validation import validate_waypoints
+from paths.validation import MAX_SAMPLES, validate_waypoints
 from tflsim.atomic import atomic_output
 from tflsim.cache import cache_folder, digest, sources, versions
 
@@ -75,6 +75,8 @@ def spline_through(
         pass
     breaks, coefficients = _fit(points, closed=closed, degree=degree, knots=knots, smoothing=smoothing)
     path = PolynomialPath(breaks, coefficients, closed=closed, name=name)
+    if path.sample_count() > MAX_SAMPLES:
+        return path  # its tube radius would take millions of samples: kept nowhere, check_path refuses it
     with contextlib.suppress(OSError), atomic_output(entry) as temporary, open(temporary, "wb") as file:
         np.savez(file, breaks=breaks, coefficients=coefficients, tube_radius=path.tube_radius)
     return path

@@ -145,6 +145,14 @@ def test_a_path_far_longer_than_its_bends_are_wide_is_refused_quickly(folder):
     refused(write(folder, ".csv", csv_text(points)), "search samples", "units")
 
 
+def test_a_loop_needing_millions_of_samples_is_refused_quickly_on_a_fresh_cache(folder, tmp_path, monkeypatch):
+    # Found by the garbled-CSV property: the fit's cache entry computed the tube radius (7 million
+    # search samples, 40 s) before the sample count's check could refuse the path.
+    monkeypatch.setenv("TFLSIM_CACHE_DIR", str(tmp_path / "cache"))
+    text = "x_m,y_m\n30000,0.0\n6.1e-15,60.0\n-100.0,7.3e-15\n-1.8e-14,-60.0\n"
+    refused(write(folder, ".csv", text), "search samples", "units")
+
+
 # -- generated files ----------------------------------------------------------------------------
 
 
