@@ -32,7 +32,7 @@ KINDS = {"k": "int", "w": "float", "a": "f8_2", "ids": "i4_1", "mask": "b1_1", "
 ARGUMENTS = arguments(target, KINDS)
 
 
-def _compiled(folder, decorator="@numba.njit(nogil=True, cache=True)"):
+def _compiled(folder, decorator):
     """``target`` and its packed form, in a module file of their own (numba caches beside it)."""
     source = "\n".join(
         [
@@ -118,7 +118,7 @@ def test_an_argument_table_that_disagrees_with_its_signature_is_refused(kinds, m
     with pytest.raises(ValueError, match=message):
         arguments(target, kinds)
     with pytest.raises(ValueError, match=message):
-        unpack_source("target_packed", target, tuple(kinds.items()))
+        unpack_source("target_packed", target, tuple(kinds.items()), decorator="@numba.njit")
 
 
 @pytest.mark.parametrize(
@@ -149,4 +149,4 @@ def test_a_parameter_named_as_the_packed_functions_own_names_is_refused(name):
     namespace = {}
     exec(f"def clashing(k, {name}):\n    return k\n", namespace)
     with pytest.raises(ValueError, match=f"parameter\\(s\\) \\['{name}'\\] would shadow"):
-        unpack_source("clashing_packed", namespace["clashing"], (("k", "int"), (name, "f8_1")))
+        unpack_source("clashing_packed", namespace["clashing"], (("k", "int"), (name, "f8_1")), decorator="@numba.njit")

@@ -114,12 +114,12 @@ def array_at(typingctx, address, shape, dtype):
             context.cast(builder, extent, shape.dtype, types.intp)
             for extent in cgutils.unpack_tuple(builder, args[1], shape.count)
         ]
-        strides, stride = [], context.get_constant(types.intp, itemsize)
+        size = context.get_constant(types.intp, itemsize)
+        strides, stride = [], size
         for extent in reversed(shapes):  # C order: the last axis moves by one item
             strides.insert(0, stride)
             stride = builder.mul(stride, extent)
         data = builder.inttoptr(context.cast(builder, args[0], address, types.intp), array.data.type)
-        size = context.get_constant(types.intp, itemsize)
         populate_array(array, data=data, shape=shapes, strides=strides, itemsize=size, meminfo=None)
         return array._getvalue()
 
@@ -137,7 +137,7 @@ def unpack_source(
     target: Callable,
     arguments: tuple[tuple[str, str], ...],
     *,
-    decorator: str = "@numba.njit(nogil=True, cache=True)",
+    decorator: str,
 ) -> str:
     """Source of ``name(table)``: the body of ``target`` with its parameters rebuilt from :func:`pack`'s
     table (the module it goes in imports ``numba``, ``numpy as np``, :func:`array_at`, ``PathData``
