@@ -63,6 +63,7 @@ def run_command(args: argparse.Namespace) -> int:
     from models import PhysicsOptions, get_vehicle
     from paths import get_path
     from tflsim.atomic import check_writable, dumps_strict
+    from tflsim.envs.warm_up import EnvStepWarmUp
     from tflsim.runs.recorded import run_and_record
     from tflsim.runs.simulation import InitialCondition, SimulationOptions
 
@@ -84,7 +85,9 @@ def run_command(args: argparse.Namespace) -> int:
         compiled={"auto": None, "compiled": True, "python": False}[args.loop],
     )
     label = f"{vehicle.name} on {path.name}"
-    with progress_bar(enabled=not args.json and sys.stderr.isatty(), label=label) as bar:
+    bar = progress_bar(enabled=not args.json and sys.stderr.isatty(), label=label)
+    # The loop's first compile leaves the vehicle's env step compiled too, on a spare core meanwhile.
+    with EnvStepWarmUp(vehicle.name) as warm_up, bar as on_progress:
         run = run_and_record(
             vehicle,
             path,
@@ -94,9 +97,10 @@ def run_command(args: argparse.Namespace) -> int:
             options=run_options,
             tolerance=args.tolerance,
             out=args.out,
-            on_progress=bar,
+            on_progress=on_progress,
             # One run: where rerun is not imported yet, its import and the writing run beside it.
             writer_process="rerun" not in sys.modules,
+            on_first_compile=warm_up.start,
         )
     result = run.result
     if args.json:

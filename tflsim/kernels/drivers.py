@@ -8,7 +8,7 @@ Shared by :func:`tflsim.runs.simulation.simulate` (one vehicle, either actuation
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -237,9 +237,11 @@ class CompiledRun:
             self._cold(i)
         return k
 
-    def compile(self) -> None:
-        """Compile (or load from the cache) outside any timing: a call that runs no step."""
-        with compiling(self._module, "run_packed", what=f"the {self.vehicle.name}'s closed loop"):
+    def compile(self, *, on_first_compile: Callable[[], None] | None = None) -> None:
+        """Compile (or load from the cache) outside any timing: a call that runs no step.
+        ``on_first_compile``: called as a compile for the loop's first use starts (not on a load)."""
+        what = f"the {self.vehicle.name}'s closed loop"
+        with compiling(self._module, "run_packed", what=what, on_first_compile=on_first_compile):
             self._call(self.k_end + 1, self.k_end + 1, np.zeros((1, len(self.status), self.width)), 0)
 
     def _call(self, k0: int, k_stop: int, rows: np.ndarray, slot0: int) -> int:

@@ -60,6 +60,7 @@ def simulate_compiled(
     on_progress: Callable[[float], None] | None,
     on_chunk: Callable[[Result], None] | None = None,
     keep_rows: bool = True,
+    on_first_compile: Callable[[], None] | None = None,
 ) -> Result:
     """One run of ``controller`` from state ``x0`` (n,) (see :func:`tflsim.runs.simulation.simulate`).
 
@@ -67,7 +68,7 @@ def simulate_compiled(
       k_end: the step of the last row (the duration's). laps: laps that complete a closed path (None: none).
       target: progress that completes the run, m (for the progress callback).
       near_s: the arc length the start was placed beside (:class:`~tflsim.runs.simulation.InitialCondition`).
-      on_chunk, keep_rows: as :func:`tflsim.runs.simulation.simulate`'s.
+      on_chunk, keep_rows, on_first_compile: as :func:`tflsim.runs.simulation.simulate`'s.
     """
     from tflsim.kernels.drivers import CompiledRun, fleet_plant, site_plant  # imports numba
 
@@ -90,7 +91,7 @@ def simulate_compiled(
         laps=laps,
         near_s=[near_s],
     )
-    run.compile()
+    run.compile(on_first_compile=on_first_compile)
     stream = None
     if on_chunk is not None:
         stream = ChunkStream(vehicle.n, path, on_chunk, target_progress=target, started_on_path=started_on_path)

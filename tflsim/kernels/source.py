@@ -24,7 +24,7 @@ import logging
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from controllers.numeric_law import law_digest
@@ -178,17 +178,28 @@ def _machine_code_folder(module, dispatcher) -> Path:
 
 
 @contextlib.contextmanager
-def compiling(module, function: str, *, what: str, every: float = 10.0) -> Iterator[None]:
+def compiling(
+    module,
+    function: str,
+    *,
+    what: str,
+    every: float = 10.0,
+    on_first_compile: Callable[[], None] | None = None,
+) -> Iterator[None]:
     """Inside: where numba's cache of the generated ``module`` has none of its ``function``,
     the compile a vehicle's first use waits for is announced (INFO on the ``tflsim.kernels``
     logger, which the command line prints), then how long it has taken every ``every`` s, then
-    that it is done. Where this process has it already or the cache has it, nothing is said."""
+    that it is done; ``on_first_compile`` is called after the announcement (e.g. to start other
+    compiles on a spare core). Where this process has it already or the cache has it, nothing is
+    said or called."""
     dispatcher = getattr(module, function, None)
     folder = _machine_code_folder(module, dispatcher)
     if getattr(dispatcher, "overloads", None) or any(folder.glob(f"{module.__name__}.{function}-*.nbi")):
         yield
         return
     _LOG.info("compiling %s for its first use (kept in %s: later runs load it)", what, folder)
+    if on_first_compile is not None:
+        on_first_compile()
     start, done = time.perf_counter(), threading.Event()
 
     def tell() -> None:

@@ -84,6 +84,7 @@ def run_and_record(
     out: str | os.PathLike[str] | None = None,
     on_progress: Callable[[float], None] | None = None,
     writer_process: bool = False,
+    on_first_compile: Callable[[], None] | None = None,
 ) -> RecordedRun:
     """:func:`tflsim.runs.simulation.simulate` with its rows streamed to the metrics and, given
     ``out``, to a Rerun recording there, as they are made (memory stays flat).
@@ -98,6 +99,7 @@ def run_and_record(
         (:class:`tflsim.recording.process.RecordingProcess`): for one run in a process that has
         not imported rerun, whose import then runs beside the run on another core (a new
         interpreter each run, so not for runs in a loop). The file is the same either way.
+      on_first_compile: as :func:`tflsim.runs.simulation.simulate`'s.
     """
     properties = run_properties(
         vehicle,
@@ -144,6 +146,7 @@ def run_and_record(
             on_progress=on_progress,
             on_chunk=take,
             keep_rows=False,
+            on_first_compile=on_first_compile,
         )
         if opened_writer() is not None:  # a run that ended before its first row is recorded too
             rrd = str(writer.close(result))

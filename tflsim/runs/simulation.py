@@ -139,6 +139,7 @@ def simulate(
     on_progress: Callable[[float], None] | None = None,
     on_chunk: Callable[[Result], None] | None = None,
     keep_rows: bool = True,
+    on_first_compile: Callable[[], None] | None = None,
 ) -> Result:
     """Run ``controller`` on ``vehicle`` along ``path`` (see the module docstring).
 
@@ -151,6 +152,9 @@ def simulate(
         it raises surfaces at the next chunk or at the end.
       keep_rows: ``False``: the returned Result holds only the last chunk's rows (memory stays flat
         however long the run; stream the rest through ``on_chunk``).
+      on_first_compile: called once, as the compiled loop starts compiling for the vehicle's first
+        use (not where this process or numba's cache has it, nor in the Python loop): e.g. to
+        start other compiles on a spare core meanwhile.
 
     Raises:
       ValueError: an unknown backend, or a start outside the path's tube.
@@ -192,6 +196,7 @@ def simulate(
                 on_progress=on_progress,
                 on_chunk=on_chunk,
                 keep_rows=keep_rows,
+                on_first_compile=on_first_compile,
             )
     rollout = Rollout(
         vehicle,
