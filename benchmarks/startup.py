@@ -1,19 +1,21 @@
 """Fixed costs: the whole-process wall time of the commands a user types, beside the bare
 ``python -c "import mujoco"`` floor measured in the same run.
 
-Each figure is the median of ``--repeats`` runs after one warm-up run (warm caches). With
+Each figure is the median of ``--repeats`` runs after one warm-up run (warm caches, Python's
+bytecode cache among them: :func:`user_environment`). With
 ``--baseline PYTHON`` (the Python of another install of tflsim, e.g. an older checkout's venv)
 each command also runs with that install, alternating with this one run by run, and the table
-gives both medians and their ratio. ``--fresh`` also times the first use on an empty cache (each
-vehicle's loop and env step compiled) once.
+gives both medians and their ratio. ``--fresh RUNS`` also times the first use on an empty cache
+(the car's loop and env step compiled) RUNS times with each install, and its CPU time.
 
-    python benchmarks/startup.py [--repeats 7] [--baseline ../old/.venv/bin/python] [--fresh] [--only TEXT]
+    python benchmarks/startup.py [--repeats 7] [--baseline ../old/.venv/bin/python] [--fresh 3] [--only TEXT]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -48,14 +50,25 @@ def command_for(template: list[str], python: str) -> list[str]:
     return [part.format(python=python, tflsim=tflsim) for part in template]
 
 
-def wall_time(command: list[str], *, cwd: str, env: dict[str, str] | None = None) -> float:
-    """Seconds from start to exit of ``command`` (it must succeed)."""
+def user_environment(**variables: str) -> dict[str, str]:
+    """This process's environment with ``variables``, and Python's bytecode cache on: an installed
+    package has its bytecode (pip compiles it), which an editable install under
+    ``PYTHONDONTWRITEBYTECODE`` would never keep, compiling tflsim's modules at every start."""
+    return {**{k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}, **variables}
+
+
+def timed(command: list[str], *, cwd: str, env: dict[str, str] | None = None) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``command`` (it must succeed) in ``env`` (None: :func:`user_environment`):
+    from start to exit, and the user and system time of its processes, the ones it started and
+    waited for included."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    done = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True)
+    done = subprocess.run(command, cwd=cwd, env=env or user_environment(), capture_output=True, text=True)
     elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(command)} failed ({done.returncode}): {done.stderr.strip()[-500:]}")
-    return elapsed
+    return elapsed, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
 
 
 def warm_table(pythons: list[str], repeats: int, cwd: str, only: list[str]) -> list[str]:
@@ -67,11 +80,11 @@ def warm_table(pythons: list[str], repeats: int, cwd: str, only: list[str]) -> l
             continue
         commands = [command_for(template, python) for python in pythons]
         for command in commands:
-            wall_time(command, cwd=cwd)  # warm-up: caches, page cache
+            timed(command, cwd=cwd)  # warm-up: caches, page cache
         times = [[] for _ in commands]
         for _ in range(repeats):
             for i, command in enumerate(commands):
-                times[i].append(wall_time(command, cwd=cwd))
+                times[i].append(timed(command, cwd=cwd)[0])
         medians = [statistics.median(t) for t in times]
         spread = ", ".join(f"{min(t):.2f}-{max(t):.2f}" for t in times)
         cells = [f"{m:.2f} s" for m in medians]
@@ -82,17 +95,33 @@ def warm_table(pythons: list[str], repeats: int, cwd: str, only: list[str]) -> l
     return rows
 
 
-def fresh_rows(python: str) -> list[str]:
-    """The first use on an empty cache (tflsim's and numba's): the default job, then the env's first step."""
+def fresh_rows(pythons: list[str], runs: int) -> list[str]:
+    """The first use on an empty cache (tflsim's and numba's), ``runs`` times with each install,
+    alternating: the default job, then the env's first step; their wall times, and the CPU time
+    of both (the processes they start included)."""
+    times = {python: {"job": [], "env": [], "both": [], "cpu": []} for python in pythons}
+    for _ in range(runs):
+        for python in pythons:
+            with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as work:
+                env = user_environment(TFLSIM_CACHE_DIR=cache, NUMBA_CACHE_DIR=os.path.join(cache, "numba"))
+                job, job_cpu = timed(command_for(["{tflsim}"], python), cwd=work, env=env)
+                step, step_cpu = timed([python, "-c", ENV_STEP], cwd=work, env=env)
+            for key, value in (("job", job), ("env", step), ("both", job + step), ("cpu", job_cpu + step_cpu)):
+                times[python][key].append(value)
+    labels = {
+        "job": "the default job, first use on an empty cache",
+        "env": "then `make`, `reset()`, one `step()` of the env, first use",
+        "both": "both",
+        "cpu": "CPU time of both (every process)",
+    }
     rows = []
-    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as work:
-        env = {**os.environ, "TFLSIM_CACHE_DIR": cache, "NUMBA_CACHE_DIR": os.path.join(cache, "numba")}
-        job = wall_time(command_for(["{tflsim}"], python), cwd=work, env=env)
-        step = wall_time([python, "-c", ENV_STEP], cwd=work, env=env)
-        rows.append(f"| the default job, first use on an empty cache | {job:.1f} s | | | | |")
-        rows.append(f"| then `make`, `reset()`, one `step()` of the env, first use | {step:.1f} s | | | | |")
-        status = "met" if job + step < 30 else "not met"
-        rows.append(f"| both | {job + step:.1f} s | | | < 30 s | {status} |")
+    for key, what in labels.items():
+        cells = [", ".join(f"{t:.1f}" for t in times[python][key]) + " s" for python in pythons]
+        medians = [statistics.median(times[python][key]) for python in pythons]
+        ratio = f"{medians[-1] / medians[0]:.2f}" if len(pythons) == 2 else ""
+        goal = "< 30 s" if key == "both" else ""
+        status = ("met" if medians[0] < 30 else "not met") if key == "both" else ""
+        rows.append(f"| {what} | {' | '.join(cells)} | {ratio} | {goal} | {status} |")
     return rows
 
 
@@ -100,7 +129,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--baseline", help="the Python of another tflsim install, timed beside this one")
-    parser.add_argument("--fresh", action="store_true", help="also time the first use on an empty cache")
+    parser.add_argument(
+        "--fresh", type=int, default=0, metavar="RUNS", help="also time the first use on an empty cache, RUNS times"
+    )
     parser.add_argument("--only", action="append", default=[], help="the commands whose label holds this text")
     args = parser.parse_args()
     pythons = [sys.executable, *([args.baseline] if args.baseline else [])]
@@ -113,9 +144,10 @@ def main() -> None:
         print("\n".join(warm_table(pythons, args.repeats, work, args.only)))
     if args.fresh:
         print()
-        print("| first use | this tree | | | goal | |")
-        print("|---|---|---|---|---|---|")
-        print("\n".join(fresh_rows(sys.executable)))
+        ratio = "baseline / this" if args.baseline else ""
+        print(f"| first use ({args.fresh} runs each) | {header} | {ratio} | goal | |")
+        print("|---|---|" + ("---|" if args.baseline else "") + "---|---|---|")
+        print("\n".join(fresh_rows(pythons, args.fresh)))
 
 
 if __name__ == "__main__":
