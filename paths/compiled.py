@@ -26,6 +26,9 @@ from paths import projection
 from paths.analytic import Circle, Sine
 from paths.path import Path
 from paths.polynomial import PolynomialPath
+from tflsim.cache import lock_numba_cache
+
+lock_numba_cache()  # every tflsim process that compiles imports this module first
 
 POLYNOMIAL, CIRCLE, SINE = 0, 1, 2
 

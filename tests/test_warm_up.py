@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import subprocess
@@ -85,3 +86,37 @@ def test_a_first_run_leaves_the_env_step_compiled(tmp_path):
     env_use = subprocess.run([sys.executable, "-c", first_use], capture_output=True, text=True, env=env, timeout=900)
     assert env_use.returncode == 0, env_use.stderr[-2000:]
     assert "compiling" not in env_use.stderr, env_use.stderr[-2000:]
+
+
+def test_two_saves_of_one_functions_signatures_at_once_keep_both(tmp_path, monkeypatch):
+    """numba saves a cache entry by reading the index, choosing a data file it does not name and
+    writing both (numba/numba#10128): two processes saving at once chose the same file, and one
+    signature's key named the other's code. Under tflsim's lock (paths.compiled applies it) the
+    second save waits for the first."""
+    import threading
+
+    from numba.core import caching
+
+    import paths.compiled  # noqa: F401
+
+    both_read = threading.Barrier(2)
+    load_index = caching.IndexDataCacheFile._load_index
+
+    def load_index_then_meet(self):
+        overloads = load_index(self)
+        with contextlib.suppress(threading.BrokenBarrierError):  # unlocked, both read the empty index here
+            both_read.wait(timeout=1.0)
+        return overloads
+
+    monkeypatch.setattr(caching.IndexDataCacheFile, "_load_index", load_index_then_meet)
+    saves = [
+        threading.Thread(target=caching.IndexDataCacheFile(str(tmp_path), "probe.f-1.py311", "stamp").save, args=entry)
+        for entry in (("signature a", b"code a"), ("signature b", b"code b"))
+    ]
+    for save in saves:
+        save.start()
+    for save in saves:
+        save.join()
+    monkeypatch.undo()
+    reader = caching.IndexDataCacheFile(str(tmp_path), "probe.f-1.py311", "stamp")
+    assert (reader.load("signature a"), reader.load("signature b")) == (b"code a", b"code b")

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import builtins
 import contextlib
+import functools
 import hashlib
 import importlib
 import importlib.util
@@ -33,18 +34,33 @@ from tflsim.atomic import write_json_atomic
 
 def cache_folder(kind: str) -> Path:
     """The folder holding entries of ``kind`` (``"loops"``, ``"laws"``, ``"fits"``), created if needed."""
+    folder = _kept_folder(kind)
+    return folder if _writable(folder) else Path(tempfile.mkdtemp(prefix=f"tflsim-{kind}-"))
+
+
+def cache_is_kept(kind: str) -> bool:
+    """Whether entries of ``kind`` outlive this process (else :func:`cache_folder` gives each
+    process a temporary folder of its own)."""
+    return _writable(_kept_folder(kind))
+
+
+def _kept_folder(kind: str) -> Path:
     base = os.environ.get("TFLSIM_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "tflsim"
     )
-    folder = Path(base) / kind
+    return Path(base) / kind
+
+
+def _writable(folder: Path) -> bool:
+    """Whether ``folder`` exists (made here if need be) and takes a new file."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
         probe = folder / f".write-test-{os.getpid()}"
         probe.write_text("")
         probe.unlink()
     except OSError:
-        folder = Path(tempfile.mkdtemp(prefix=f"tflsim-{kind}-"))
-    return folder
+        return False
+    return True
 
 
 def digest(*parts: str | bytes) -> str:
@@ -138,3 +154,54 @@ def _namespace(names: list[str], modules: str) -> dict[str, Any]:
     """
     module = importlib.import_module({"math": "math", "numpy": "numpy"}[modules])
     return {name: getattr(module, name) if hasattr(module, name) else getattr(builtins, name) for name in names}
+
+
+def lock_numba_cache() -> None:
+    """Make numba's cache safe for processes that compile at once (numba/numba#10128).
+
+    numba saves an entry by reading its function's index, choosing a data file the index does
+    not name, and writing both, unlocked: two processes adding different signatures of one
+    function at once can both choose the same data file, so that one signature's key names the
+    other's machine code. That happens when ``tflsim run`` compiles the env step beside the loop,
+    or test or bench workers compile on an empty cache. Here each save holds an exclusive lock on
+    a file in the index's folder and each load a shared one. Where ``fcntl`` is missing (Windows),
+    numba's own behaviour stays.
+    """
+    try:
+        import fcntl
+    except ImportError:
+        return
+    from numba.core import caching
+
+    index = getattr(caching, "IndexDataCacheFile", None)  # numba's private class, 0.60 to 0.68
+    if index is None or getattr(index, "_tflsim_locked", False):
+        return
+
+    def locked(method: Callable, mode: int) -> Callable:
+        @functools.wraps(method)
+        def under_lock(self, *args: Any) -> Any:
+            with _folder_lock(getattr(self, "_cache_path", None), mode, fcntl):
+                return method(self, *args)
+
+        return under_lock
+
+    index.save = locked(index.save, fcntl.LOCK_EX)
+    index.load = locked(index.load, fcntl.LOCK_SH)
+    index._tflsim_locked = True
+
+
+@contextlib.contextmanager
+def _folder_lock(folder: str | None, mode: int, fcntl: ModuleType):
+    """Inside: ``folder``'s lock file held in ``mode`` (none where the file cannot be opened:
+    a folder not made yet holds no entry to guard)."""
+    try:
+        handle = open(os.path.join(folder, ".tflsim-lock"), "a")  # noqa: SIM115 (held across the yield)
+    except (OSError, TypeError):
+        yield
+        return
+    with handle:
+        fcntl.flock(handle, mode)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
