@@ -40,6 +40,25 @@ def test_no_second_process_on_one_core_nor_for_an_unregistered_vehicle(vehicle, 
         assert warming.child is None
 
 
+def test_no_second_process_where_each_process_would_cache_into_a_folder_of_its_own(tmp_path, monkeypatch):
+    blocked = tmp_path / "a file, not a folder"
+    blocked.write_text("")
+    monkeypatch.setenv("TFLSIM_CACHE_DIR", str(blocked))  # not writable: each process a temporary folder
+    monkeypatch.setattr(warm_up, "usable_cores", lambda: 2)
+    with EnvStepWarmUp("car") as warming:
+        warming.start()
+        assert warming.child is None
+
+
+def test_the_child_imports_tflsims_packages_not_the_working_folders(tmp_path):
+    """A user's folder may hold a module named as one of tflsim's packages (paths, models)."""
+    (tmp_path / "paths.py").write_text("raise ImportError('the working folder shadows tflsim')\n")
+    command = [*EnvStepWarmUp("boat").command()]  # a vehicle that is not registered: the child stops at once
+    child = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert child.returncode != 0
+    assert "unknown vehicle 'boat'" in child.stderr and "shadows" not in child.stderr, child.stderr[-2000:]
+
+
 def test_a_failed_warm_up_is_logged_not_raised(monkeypatch, caplog):
     monkeypatch.setattr(warm_up, "usable_cores", lambda: 2)
     failing = [sys.executable, "-c", "import sys; sys.exit('no env step here')"]
@@ -51,6 +70,16 @@ def test_a_failed_warm_up_is_logged_not_raised(monkeypatch, caplog):
     assert said[0] == "the car's env step compiles meanwhile, in a second process"
     assert said[-1].startswith("the car's env step did not compile beside the loop (no env step here)")
     assert [r.levelno for r in caplog.records].count(logging.WARNING) == 1
+
+
+def test_a_warm_up_that_cannot_start_is_logged_and_the_run_goes_on(monkeypatch, caplog):
+    monkeypatch.setattr(warm_up, "usable_cores", lambda: 2)
+    monkeypatch.setattr(EnvStepWarmUp, "command", lambda self: ["/nonexistent/python"])
+    with caplog.at_level(logging.INFO, logger="tflsim.kernels"), EnvStepWarmUp("car") as warming:
+        warming.start()
+        assert warming.child is None
+    said = [record.getMessage() for record in caplog.records]
+    assert len(said) == 1 and said[0].startswith("could not start the car's env step compile beside the loop")
 
 
 def test_a_command_that_fails_stops_its_warm_up(monkeypatch):

@@ -85,32 +85,34 @@ def run_command(args: argparse.Namespace) -> int:
         compiled={"auto": None, "compiled": True, "python": False}[args.loop],
     )
     label = f"{vehicle.name} on {path.name}"
-    bar = progress_bar(enabled=not args.json and sys.stderr.isatty(), label=label)
-    # The loop's first compile leaves the vehicle's env step compiled too, on a spare core meanwhile.
-    with EnvStepWarmUp(vehicle.name) as warm_up, bar as on_progress:
-        run = run_and_record(
-            vehicle,
-            path,
-            controller,
-            controller_name=args.controller,
-            initial=initial,
-            options=run_options,
-            tolerance=args.tolerance,
-            out=args.out,
-            on_progress=on_progress,
-            # One run: where rerun is not imported yet, its import and the writing run beside it.
-            writer_process="rerun" not in sys.modules,
-            on_first_compile=warm_up.start,
-        )
-    result = run.result
-    if args.json:
-        print(dumps_strict(run.summary))
-    else:
-        print(
-            f"tflsim {__version__}: {vehicle.name} on {path.name} with {args.controller} ({args.backend}): "
-            f"{result.status}, {result.reason}"
-        )
-        print_metrics(run.metrics)
-        if run.rrd:
-            print(f"  recording              {run.rrd} (watch it: tflsim play {run.rrd})")
+    # The loop's first compile leaves the vehicle's env step compiled too, on a spare core meanwhile;
+    # the results print before the wait for it.
+    with EnvStepWarmUp(vehicle.name) as warm_up:
+        with progress_bar(enabled=not args.json and sys.stderr.isatty(), label=label) as on_progress:
+            run = run_and_record(
+                vehicle,
+                path,
+                controller,
+                controller_name=args.controller,
+                initial=initial,
+                options=run_options,
+                tolerance=args.tolerance,
+                out=args.out,
+                on_progress=on_progress,
+                # One run: where rerun is not imported yet, its import and the writing run beside it.
+                writer_process="rerun" not in sys.modules,
+                on_first_compile=warm_up.start,
+            )
+        result = run.result
+        if args.json:
+            print(dumps_strict(run.summary))
+        else:
+            print(
+                f"tflsim {__version__}: {vehicle.name} on {path.name} with {args.controller} ({args.backend}): "
+                f"{result.status}, {result.reason}"
+            )
+            print_metrics(run.metrics)
+            if run.rrd:
+                print(f"  recording              {run.rrd} (watch it: tflsim play {run.rrd})")
+        sys.stdout.flush()  # before a wait for the warm-up
     return 0 if result.status == "ok" else 1

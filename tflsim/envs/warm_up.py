@@ -4,8 +4,9 @@ machine with a spare core, the first ``tflsim run`` of a vehicle leaves its env 
 The compile of a vehicle's closed loop and that of its env step hold numba's compile lock, one
 after the other, in one process; in two processes they run side by side. The child makes the
 vehicle's registered env, resets it and takes one step, so it compiles (or loads) exactly what
-the env's first use would; the parent waits for it on leaving :class:`EnvStepWarmUp`, so no
-process outlives the command. A child that fails only costs the env its compile at first use.
+the env's first use would (not the vector env's threaded step); the parent waits for it on
+leaving :class:`EnvStepWarmUp` (or stops it), so it does not outlive the command unless the
+command is killed outright. A child that fails only costs the env its compile at first use.
 
     python -m tflsim.envs.warm_up car
 """
@@ -19,7 +20,7 @@ import sys
 import time
 from types import TracebackType
 
-_LOG = logging.getLogger("tflsim.kernels")
+_LOG = logging.getLogger("tflsim.kernels")  # the compile announcements' logger, which the command line prints
 
 
 def usable_cores() -> int:
@@ -34,9 +35,9 @@ def usable_cores() -> int:
 
 class EnvStepWarmUp:
     """Inside: :meth:`start` compiles the env step of the registered vehicle ``vehicle`` in a
-    second process, where this one may use two cores or more (else it does nothing); leaving
-    waits for that process (an error in it is logged, not raised), or stops it where the block
-    raised.
+    second process, where this one may use two cores or more and the cache outlives it (else it
+    does nothing); leaving waits for that process at most ``timeout`` s (an error in it, or the
+    timeout, is logged, not raised), or stops it where the block raised.
 
     Example::
 
@@ -44,24 +45,39 @@ class EnvStepWarmUp:
             simulate(car, indy, tfl, on_first_compile=warm_up.start)
     """
 
-    def __init__(self, vehicle: str) -> None:
+    def __init__(self, vehicle: str, *, timeout: float = 300.0) -> None:
         self.vehicle = vehicle
+        self.timeout = timeout
         self.child: subprocess.Popen | None = None
 
     def command(self) -> list[str]:
-        """The child's command line."""
-        return [sys.executable, "-m", __name__, self.vehicle]
+        """The child's command line (``-P``: the working folder, which may hold a module named as one
+        of tflsim's packages, is not on its path)."""
+        return [sys.executable, "-P", "-m", __name__, self.vehicle]
 
     def start(self) -> None:
-        """Start the child (once; not with one core, nor for a vehicle that is not registered)."""
+        """Start the child (once; not with one core, for a vehicle that is not registered, nor where
+        each process caches into a temporary folder of its own)."""
         from models.registry import VEHICLES
+        from tflsim.cache import cache_is_kept
 
         if self.child is not None or self.vehicle not in VEHICLES or usable_cores() < 2:
             return
+        if not cache_is_kept("loops"):
+            return
+        try:
+            self.child = subprocess.Popen(
+                self.command(),
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                text=True,
+                errors="replace",
+            )
+        except OSError as error:  # side work: the run goes on without it
+            _LOG.warning("could not start the %s's env step compile beside the loop (%s)", self.vehicle, error)
+            return
         _LOG.info("the %s's env step compiles meanwhile, in a second process", self.vehicle)
-        self.child = subprocess.Popen(
-            self.command(), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
-        )
 
     def __enter__(self) -> EnvStepWarmUp:
         return self
@@ -79,7 +95,15 @@ class EnvStepWarmUp:
         if child.poll() is None:
             _LOG.info("waiting for the %s's env step to compile", self.vehicle)
         try:
-            _, errors = child.communicate()
+            _, errors = child.communicate(timeout=self.timeout)
+        except subprocess.TimeoutExpired:
+            _stop(child)
+            _LOG.warning(
+                "stopped the %s's env step compile beside the loop after %.0f s: the env compiles it at its first use",
+                self.vehicle,
+                self.timeout,
+            )
+            return
         except BaseException:  # interrupted while waiting
             _stop(child)
             raise
