@@ -126,6 +126,19 @@ def test_a_second_run_derives_nothing_and_a_run_without_recording_imports_no_rer
     assert sorted(second & {*HEAVY, "rerun"}) == []
 
 
+def test_the_console_script_ends_with_the_objects_frozen_and_a_program_calling_main_keeps_its_collector():
+    """The collector's passes at the console script's exit skip what the command made; a program
+    that calls tflsim.cli.main itself keeps its own."""
+    at_exit = "import atexit, gc, sys\natexit.register(lambda: print('frozen', gc.get_freeze_count() > 0))\n"
+    said = {}
+    for entry in ("tflsim.cli.console", "tflsim.cli"):
+        code = at_exit + f"from {entry} import main\nsys.exit(main(['list']))\n"
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr[-2000:]
+        said[entry] = done.stdout.strip().splitlines()[-1]
+    assert said == {"tflsim.cli.console": "frozen True", "tflsim.cli": "frozen False"}
+
+
 def test_a_compiled_run_loads_neither_an_opengl_backend_nor_scipy_linalg():
     """The console script disables MuJoCo's OpenGL backend for its own process, and numba's BLAS
     probe (scipy.linalg) waits for a compile that reads it; the numbers are those of the same run

@@ -7,10 +7,17 @@ loads an OpenGL backend for its renderer (PyOpenGL's, for OSMesa, is most of a s
 time). No command renders with MuJoCo (rerun draws the recordings), so ``MUJOCO_GL`` is
 ``disable`` unless it is set. (numba's BLAS probe is deferred in every process:
 :func:`tflsim.imports.defer_blas_probe`.)
+
+And the process ends as the command returns: the garbage collector's passes at the
+interpreter's exit would walk every object the imports made (numba's typing tables above all),
+0.2-0.35 s after a compiled run, to free nothing the command needs freed (its files, recording and
+workers are closed by then). So the objects are frozen (``gc.freeze``) first, and those passes
+skip them.
 """
 
 from __future__ import annotations
 
+import gc
 import os
 
 
@@ -19,4 +26,6 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "disable")
     from tflsim.cli.command_line import main as run_command_line
 
-    return run_command_line(argv)
+    code = run_command_line(argv)
+    gc.freeze()  # the process ends: its exit's collections need not walk what the command made
+    return code
