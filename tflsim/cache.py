@@ -23,7 +23,7 @@ import json
 import os
 import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from importlib import metadata
 from pathlib import Path
 from types import ModuleType
@@ -191,7 +191,7 @@ def lock_numba_cache() -> None:
 
 
 @contextlib.contextmanager
-def _folder_lock(folder: str | None, mode: int, fcntl: ModuleType):
+def _folder_lock(folder: str | None, mode: int, fcntl: ModuleType) -> Iterator[None]:
     """Inside: ``folder``'s lock file held in ``mode`` (none where the file cannot be opened:
     a folder not made yet holds no entry to guard)."""
     try:

@@ -61,9 +61,7 @@ class EnvStepWarmUp:
         from models.registry import VEHICLES
         from tflsim.cache import cache_is_kept
 
-        if self.child is not None or self.vehicle not in VEHICLES or usable_cores() < 2:
-            return
-        if not cache_is_kept("loops"):
+        if self.child is not None or self.vehicle not in VEHICLES or usable_cores() < 2 or not cache_is_kept("loops"):
             return
         try:
             self.child = subprocess.Popen(
